@@ -1,6 +1,131 @@
-"""decompose(): the three stages of the paper glued together (placeholder)."""
+"""decompose(): the paper's three stages, timed, with the checks it omits."""
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import dissect
+from .areas import grow_areas
+from .labelling import label_areas, quad_sides
 from .model import Decomposition, MeshError, Params
+from .patches import polygon_patches
+from .quality import candidate_quads
+from .topology import build_topology, check_input
+
+Progress = Optional[Callable[[str, float], None]]
 
 
-def decompose(vertices, triangles, params=None, progress=None, **overrides) -> Decomposition:
-    raise NotImplementedError
+def make_params(params=None, **overrides) -> Params:
+    if params is None:
+        params = Params()
+    elif isinstance(params, dict):
+        params = Params(**params)
+    elif not isinstance(params, Params):
+        raise MeshError(f"params must be a Params or a dict, got {type(params).__name__}")
+    if overrides:
+        try:
+            params = replace(params, **overrides)
+        except TypeError as exc:
+            raise MeshError(f"unknown parameter: {exc}") from None
+    return params.validated()
+
+
+def decompose(vertices, triangles, params=None, progress: Progress = None, **overrides) -> Decomposition:
+    """Decompose a triangle mesh into quadrangulated patches.
+
+    vertices: (N, 3) numbers; triangles: (M, 3) vertex indices.  ``params``
+    (a :class:`Params` or a dict) and keyword overrides such as ``q_max=...``
+    select the method; no parameters means the paper's defaults.  The
+    caller's arrays are never modified; the result's indices refer to them.
+    ``progress(stage, fraction)`` is called as stages finish.
+
+    Raises :class:`MeshError` (a ``ValueError``) for input it cannot use.
+    """
+    p = make_params(params, **overrides)
+    seconds = {}
+    clock = time.perf_counter()
+
+    def lap(stage, fraction):
+        nonlocal clock
+        now = time.perf_counter()
+        seconds[stage] = round(now - clock, 6)
+        clock = now
+        if progress is not None:
+            progress(stage, fraction)
+
+    v, t = check_input(vertices, triangles)
+    topo = build_topology(v, t)
+    lap("topology", 0.15)
+
+    cand = candidate_quads(topo, p.q_max, p.phi_min)
+    lap("quality", 0.25)
+
+    areas = grow_areas(cand, topo.nbr)
+    quad_rank = areas.quads
+    quad_t = cand.t[quad_rank]
+    corners = cand.corners[quad_rank]
+    nquads = len(quad_rank)
+    quad_area = np.repeat(np.arange(len(areas.area_start) - 1), np.diff(areas.area_start))
+    lap("areas", 0.5)
+
+    sides = quad_sides(topo.tri, topo.nbr, quad_t, cand.k[quad_rank], corners, quad_area)
+    area_quads = []
+    for i in range(len(areas.area_start) - 1):
+        lo, hi = int(areas.area_start[i]), int(areas.area_start[i + 1])
+        # Best quad first: rank order within the area (quad ids follow growth order).
+        ids = np.arange(lo, hi)
+        area_quads.append(ids[np.argsort(quad_rank[lo:hi], kind="stable")].tolist())
+    polys = label_areas(sides, area_quads, p.periodic)
+    lap("labelling", 0.75)
+
+    cut = dissect.greedy_rectangles
+    patches = []
+    kept_polys = 0
+    ones_from_larger = 0
+    for poly in polys:
+        if len(poly.cells) < p.min_polygon_quads:
+            continue
+        kept_polys += 1
+        got = polygon_patches(poly, cut, quad_t, topo.rep)
+        if len(poly.cells) > 1:
+            ones_from_larger += sum(1 for q in got if q.quads == 1)
+        patches.extend(got)
+    # Largest first, then by first covered triangle: a stable, documented order.
+    patches.sort(key=lambda q: (-q.quads, int(q.triangles.min())))
+    lap("patches", 1.0)
+
+    m = len(t)
+    covered = np.zeros(m, dtype=bool)
+    for q in patches:
+        covered[q.triangles] = True
+    leftover = np.flatnonzero(~covered)
+    degenerate = np.flatnonzero(~topo.valid)
+    ncov = int(covered.sum())
+    stats = {
+        "triangles": int(m),
+        "vertices": int(len(v)),
+        "welded_vertices": int(len(topo.rep)),
+        "degenerate_triangles": int(len(degenerate)),
+        "candidate_pairs": int(cand.considered),
+        "candidate_quads": int(len(cand.q)),
+        "quads_formed": int(nquads),
+        "areas": int(len(areas.area_start) - 1),
+        "rectilinear_polygons": int(len(polys)),
+        "polygons_kept": int(kept_polys),
+        "patches": int(len(patches)),
+        "patches_ge2_quads": int(sum(1 for q in patches if q.quads >= 2)),
+        "patches_1x1": int(ones_from_larger),
+        "periodic_patches": int(sum(1 for q in patches if any(q.periodic))),
+        "covered_triangles": ncov,
+        "leftover_triangles": int(len(leftover)),
+        "coverage": ncov / m,
+        "largest_patch": [int(x) for x in max((q.shape for q in patches), key=lambda s: s[0] * s[1], default=(0, 0))],
+        "cad_faces": int(len(patches) + len(leftover) - len(degenerate)),
+        "seconds": seconds,
+        "seconds_total": round(sum(seconds.values()), 6),
+    }
+    return Decomposition(vertices=v, triangles=t, params=p, patches=patches,
+                         leftover_triangles=leftover, degenerate_triangles=degenerate, stats=stats)

@@ -1,0 +1,85 @@
+"""Quadrangulated areas, grown greedily best-Q-first (paper, section 3.2).
+
+An area starts from the best quad not yet used and repeatedly takes the best
+candidate quad that touches its outline.  Candidates are ranked once (rank =
+position in the sorted candidate list, ties broken by input order), so the
+priority queue holds plain ints and the result is fully deterministic.
+
+Each candidate enters the queue at most once over the whole run: once popped
+it is either taken or has a used triangle, and triangles never become free
+again.  That keeps the Python loop to O(candidates) heap operations.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from heapq import heappop, heappush
+
+import numpy as np
+
+from .quality import Candidates
+
+
+@dataclass
+class Areas:
+    quads: np.ndarray        # (Q,) candidate ranks taken, in growth order
+    area_start: np.ndarray   # (A+1,) quads[area_start[i]:area_start[i+1]] is area i
+
+
+def triangle_candidates(cand: Candidates, ntri: int):
+    """CSR lists: for triangle t, ranks[start[t]:start[t+1]] (best first) and
+    the partner triangle of each."""
+    c = len(cand.q)
+    ranks = np.arange(c, dtype=np.int64)
+    flat_t = np.concatenate([cand.t[:, 0], cand.t[:, 1]])
+    flat_r = np.concatenate([ranks, ranks])
+    flat_o = np.concatenate([cand.t[:, 1], cand.t[:, 0]])
+    order = np.lexsort((flat_r, flat_t))
+    start = np.searchsorted(flat_t[order], np.arange(ntri + 1))
+    return start, flat_r[order], flat_o[order]
+
+
+def grow_areas(cand: Candidates, nbr: np.ndarray) -> Areas:
+    ntri = len(nbr)
+    c = len(cand.q)
+    if c == 0:
+        return Areas(np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64))
+    start, fr, fo = triangle_candidates(cand, ntri)
+    S = start.tolist()
+    FR = fr.tolist()
+    FO = fo.tolist()
+    T0 = cand.t[:, 0].tolist()
+    T1 = cand.t[:, 1].tolist()
+    NB = nbr.tolist()
+    used = bytearray(ntri)
+    pushed = bytearray(c)
+    taken = []
+    take = taken.append
+    area_start = [0]
+    seed = 0
+    while True:
+        while seed < c and (used[T0[seed]] or used[T1[seed]]):
+            seed += 1
+        if seed == c:
+            break
+        heap = [seed]
+        pushed[seed] = 1
+        while heap:
+            r = heappop(heap)
+            a = T0[r]
+            b = T1[r]
+            if used[a] or used[b]:
+                continue
+            used[a] = 1
+            used[b] = 1
+            take(r)
+            for t in (a, b):
+                for n in NB[t]:
+                    if n < 0 or used[n]:
+                        continue
+                    for i in range(S[n], S[n + 1]):
+                        r2 = FR[i]
+                        if not pushed[r2] and not used[FO[i]]:
+                            pushed[r2] = 1
+                            heappush(heap, r2)
+        area_start.append(len(taken))
+    return Areas(np.array(taken, dtype=np.int64), np.array(area_start, dtype=np.int64))
