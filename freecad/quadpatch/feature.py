@@ -1,0 +1,311 @@
+"""The parametric QuadPatch document object (``Part::FeaturePython``).
+
+The feature keeps nothing but its properties: every recompute rebuilds the
+decomposition and the B-spline shape from the linked mesh, so a saved document
+holds only the source mesh, the parameters and the last results, and the proxy
+itself has no state worth saving (see ``dumps``).  This module never imports
+FreeCADGui; the view provider is attached only when the GUI is up.
+"""
+import math
+
+from .fcenv import load_freecad
+from .core.model import MeshError, Params
+
+FreeCAD = load_freecad()
+import Part  # noqa: E402  (must follow FreeCAD)
+
+QT_TRANSLATE_NOOP = FreeCAD.Qt.QT_TRANSLATE_NOOP
+
+TYPE = "QuadPatch"          # proxy Type, used to recognise our features
+PROXY_VERSION = 1
+PREFERENCES = "User parameter:BaseApp/Preferences/Mod/QuadPatch"
+
+# Property flags (App::PropertyType): results are read-only in the editor and
+# are outputs, so writing them does not mark the feature for recompute.
+_READ_ONLY, _HIDDEN, _OUTPUT = 1, 4, 8
+
+# name, type, group, tooltip, default.  Angles are degrees in the document
+# (FreeCAD's unit for App::PropertyAngle) and radians in the core.
+PARAMETERS = (
+    ("Qmax", "App::PropertyAngle", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "Largest quad quality Q (Eq. 1 of the paper) that may be formed; "
+                       "the paper uses 90 degrees. Larger values form more, less regular quads."), 90.0),
+    ("PhiMin", "App::PropertyAngle", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "Smallest dihedral angle between the two triangles of a quad; "
+                       "sharper folds are never merged. The paper uses 150 degrees."), 150.0),
+    ("Method", "App::PropertyEnumeration", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "'paper' reproduces the published method, "
+                       "'improved' is QuadPatch's own refinement."), "paper"),
+    ("MinPolygonQuads", "App::PropertyInteger", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "Quad regions with fewer quads are dropped and their "
+                       "triangles left over."), 2),
+    ("Periodic", "App::PropertyBool", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "Allow patches that close on themselves (tubes, tori)."), True),
+    ("Degree", "App::PropertyInteger", "Surface",
+     QT_TRANSLATE_NOOP("App::Property", "Degree of the B-spline surface fitted to each patch."), 3),
+    ("KeepTriangles", "App::PropertyBool", "Surface",
+     QT_TRANSLATE_NOOP("App::Property", "Keep the leftover triangles as planar faces so that the "
+                       "shape stays closed."), True),
+)
+PARAMETER_NAMES = tuple(p[0] for p in PARAMETERS)
+METHODS = ("paper", "improved")
+
+RESULTS = (
+    ("Patches", "App::PropertyInteger", QT_TRANSLATE_NOOP("App::Property", "Number of quadrangulated patches.")),
+    ("Quads", "App::PropertyInteger", QT_TRANSLATE_NOOP("App::Property", "Number of quads in all patches.")),
+    ("Coverage", "App::PropertyFloat",
+     QT_TRANSLATE_NOOP("App::Property", "Share of the mesh triangles covered by patches, in percent.")),
+    ("LeftoverTriangles", "App::PropertyInteger",
+     QT_TRANSLATE_NOOP("App::Property", "Mesh triangles not covered by any patch.")),
+    ("Faces", "App::PropertyInteger", QT_TRANSLATE_NOOP("App::Property", "Faces of the resulting shape.")),
+    ("Closed", "App::PropertyBool", QT_TRANSLATE_NOOP("App::Property", "The shape is closed (no free edges).")),
+    ("Valid", "App::PropertyBool", QT_TRANSLATE_NOOP("App::Property", "OpenCASCADE considers the shape valid.")),
+    ("MaxGap", "App::PropertyFloat",
+     QT_TRANSLATE_NOOP("App::Property", "Largest gap between neighbouring faces, in mm.")),
+    ("MaxDeviation", "App::PropertyFloat",
+     QT_TRANSLATE_NOOP("App::Property", "Largest distance from a mesh vertex to the surface, in mm.")),
+    ("Status", "App::PropertyString",
+     QT_TRANSLATE_NOOP("App::Property", "'OK', or why the last recompute produced no shape.")),
+)
+RESULT_NAMES = tuple(r[0] for r in RESULTS)
+
+
+# What a recompute reports in Status instead of raising: bad input (MeshError
+# is a ValueError), a parameter the CAD layer refuses (ValueError) and the user
+# pressing Esc on the progress bar (FreeCADAbort).
+_USER_ERRORS = (ValueError,) + ((FreeCAD.Base.FreeCADAbort,) if hasattr(FreeCAD.Base, "FreeCADAbort") else ())
+
+
+class QuadPatchError(MeshError):
+    """make_patches could not build the feature; the message says why in one sentence."""
+
+
+def preference_defaults():
+    """Default parameters: the user's preferences (Preferences -> QuadPatch) over the built-in ones."""
+    grp = FreeCAD.ParamGet(PREFERENCES)
+    values = {}
+    for name, ptype, _group, _tip, default in PARAMETERS:
+        if ptype == "App::PropertyAngle":
+            values[name] = grp.GetFloat(name, default)
+        elif ptype == "App::PropertyEnumeration":
+            index = grp.GetInt(name, METHODS.index(default))
+            values[name] = METHODS[index] if 0 <= index < len(METHODS) else default
+        elif ptype == "App::PropertyBool":
+            values[name] = grp.GetBool(name, default)
+        else:
+            values[name] = grp.GetInt(name, default)
+    return values
+
+
+def _value(prop):
+    # App::PropertyAngle reads back as a Quantity on some versions, a float on others.
+    return getattr(prop, "Value", prop)
+
+
+def parameters(obj):
+    """The feature's parameters as a plain dict (property name -> value)."""
+    return {name: _value(getattr(obj, name)) for name in PARAMETER_NAMES}
+
+
+def set_parameters(obj, values):
+    """Write parameters (property names or core names such as q_max) without recomputing."""
+    for key, value in values.items():
+        name = _KEYWORDS.get(key, key)
+        if name not in PARAMETER_NAMES:
+            raise QuadPatchError(f"unknown QuadPatch parameter {key!r}; known: "
+                                 f"{', '.join(sorted(set(_KEYWORDS) | set(PARAMETER_NAMES)))}")
+        if name in ("Qmax", "PhiMin") and key != name:
+            value = math.degrees(value)   # keyword arguments follow the core: radians
+        setattr(obj, name, value)
+
+
+# make_patches keyword -> property; angles given as keywords are radians like the core's Params.
+_KEYWORDS = {"q_max": "Qmax", "phi_min": "PhiMin", "method": "Method", "min_polygon_quads": "MinPolygonQuads",
+             "periodic": "Periodic", "degree": "Degree", "keep_triangles": "KeepTriangles"}
+
+
+def is_quadpatch(obj):
+    return getattr(getattr(obj, "Proxy", None), "Type", None) == TYPE
+
+
+class QuadPatchFeature:
+    """Proxy of a QuadPatch feature: the properties and ``execute``."""
+
+    Type = TYPE
+
+    def __init__(self, obj):
+        obj.Proxy = self
+        self.ensure_properties(obj)
+
+    @staticmethod
+    def ensure_properties(obj):
+        """Add missing properties; also run on restore so older documents gain new ones."""
+        present = set(obj.PropertiesList)
+        if "Source" not in present:
+            obj.addProperty("App::PropertyLink", "Source", "Base",
+                            QT_TRANSLATE_NOOP("App::Property", "The mesh to decompose; it is never modified."))
+        for name, ptype, group, tip, default in PARAMETERS:
+            if name in present:
+                continue
+            obj.addProperty(ptype, name, group, tip)
+            if ptype == "App::PropertyEnumeration":
+                setattr(obj, name, list(METHODS))
+            setattr(obj, name, default)
+        for name, ptype, tip in RESULTS:
+            if name not in present:
+                obj.addProperty(ptype, name, "Result", tip, _READ_ONLY | _OUTPUT)
+        if "FacePatch" not in present:
+            obj.addProperty("App::PropertyIntegerList", "FacePatch", "Result",
+                            QT_TRANSLATE_NOOP("App::Property", "Per face of Shape: its patch index, "
+                                              "or -1 for a leftover triangle."),
+                            _READ_ONLY | _HIDDEN | _OUTPUT)
+
+    def execute(self, obj):
+        try:
+            shape, results, face_patch = build(obj)
+        except _USER_ERRORS as err:
+            # An expected failure (bad mesh or parameter): no traceback, an
+            # empty shape and the reason in Status and in the report view.
+            message = str(err)
+            _store(obj, Part.Shape(), {**dict.fromkeys(RESULT_NAMES, 0), "Closed": False, "Valid": False,
+                                       "Coverage": 0.0, "MaxGap": 0.0, "MaxDeviation": 0.0, "Status": message}, [])
+            FreeCAD.Console.PrintError(f"QuadPatch {obj.Label}: {message}\n")
+            return
+        shape.Placement = obj.Placement
+        _store(obj, shape, results, face_patch)
+
+    def onDocumentRestored(self, obj):
+        self.ensure_properties(obj)
+
+    # Only JSON-safe state: FreeCAD 0.20 calls __getstate__/__setstate__,
+    # 0.21 and later dumps/loads.
+    def dumps(self):
+        return {"type": TYPE, "version": PROXY_VERSION}
+
+    def loads(self, state):
+        self.Type = TYPE
+        return None
+
+    __getstate__ = dumps
+    __setstate__ = loads
+
+
+def _store(obj, shape, results, face_patch):
+    for name in RESULT_NAMES:
+        setattr(obj, name, results[name])
+    # FacePatch before Shape: the view provider colours faces when Shape changes.
+    obj.FacePatch = [int(i) for i in face_patch]
+    obj.Shape = shape
+
+
+def _progress_reporter(label):
+    """progress(stage, fraction) callback on FreeCAD's progress bar, or None without one.
+
+    Each stage gets its own indicator, so the status bar names what is being
+    done; in the GUI each step also keeps the window repainting.
+    """
+    make = getattr(FreeCAD.Base, "ProgressIndicator", None)
+    if make is None:
+        return None, lambda: None
+    steps = 100
+    state = {"stage": None, "bar": None, "done": 0}
+
+    def stop():
+        if state["bar"] is not None:
+            state["bar"].stop()
+            state["bar"] = None
+
+    def progress(stage, fraction):
+        if stage != state["stage"]:
+            stop()
+            state["stage"], state["done"] = stage, 0
+            state["bar"] = make()
+            state["bar"].start(f"QuadPatch {label}: {stage}...", steps)
+        target = min(steps, max(0, int(float(fraction) * steps)))
+        while state["done"] < target:
+            state["bar"].next()
+            state["done"] += 1
+
+    return progress, stop
+
+
+def build(obj):
+    """Run the core and CAD layers on the linked mesh: (shape, result values, face_patch).
+
+    Raises MeshError (one sentence) for anything the user can fix.
+    """
+    from .meshio import mesh_to_arrays
+    from .core import decompose
+    from .cad import build_shape
+
+    source = obj.Source
+    if source is None:
+        raise MeshError("no source mesh is linked (property Source is empty)")
+    if not source.isDerivedFrom("Mesh::Feature"):
+        raise MeshError(f"the source {source.Label!r} is not a mesh object")
+    values = parameters(obj)
+    if values["Method"] not in METHODS:
+        raise MeshError(f"parameter Method must be one of {', '.join(METHODS)}")
+    params = Params(q_max=math.radians(values["Qmax"]), phi_min=math.radians(values["PhiMin"]),
+                    min_polygon_quads=int(values["MinPolygonQuads"]), periodic=bool(values["Periodic"]),
+                    method=str(values["Method"])).validated()
+    vertices, triangles = mesh_to_arrays(source.Mesh)
+    progress, stop = _progress_reporter(obj.Label)
+    try:
+        dec = decompose(vertices, triangles, params=params, progress=progress)
+        res = build_shape(dec, degree=int(values["Degree"]), keep_triangles=bool(values["KeepTriangles"]),
+                          progress=progress)
+    finally:
+        stop()
+    report = res.report
+    total = len(dec.triangles)
+    covered = total - len(dec.leftover_triangles)
+    results = {
+        "Patches": len(dec.patches),
+        "Quads": sum(p.quads for p in dec.patches),
+        "Coverage": round(100.0 * covered / total, 2) if total else 0.0,
+        "LeftoverTriangles": len(dec.leftover_triangles),
+        "Faces": int(report["faces"]),
+        "Closed": bool(report["closed"]),
+        "Valid": bool(report["valid"]),
+        "MaxGap": float(report["max_gap"]),
+        "MaxDeviation": float(report["max_vertex_distance"]),
+        "Status": "OK",
+    }
+    return res.shape, results, res.face_patch
+
+
+def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):
+    """Create a QuadPatch feature decomposing ``mesh_obj`` (a Mesh::Feature) and return it.
+
+    Keyword parameters follow the core and CAD layers (q_max and phi_min in
+    radians, method, min_polygon_quads, periodic, degree, keep_triangles) or
+    use the property names (Qmax and PhiMin in degrees); missing ones come
+    from the preferences.  The mesh is hidden in the GUI, never modified.
+    With recompute=True a mesh that cannot be processed raises QuadPatchError
+    (a MeshError) and leaves the document as it was.
+    """
+    if mesh_obj is None or not hasattr(mesh_obj, "isDerivedFrom") or not mesh_obj.isDerivedFrom("Mesh::Feature"):
+        raise QuadPatchError(f"make_patches needs a Mesh object, got {mesh_obj!r}")
+    doc = mesh_obj.Document
+    obj = doc.addObject("Part::FeaturePython", name)
+    try:
+        QuadPatchFeature(obj)
+        obj.Label = f"{mesh_obj.Label} patches"
+        set_parameters(obj, preference_defaults())
+        set_parameters(obj, params)
+        obj.Source = mesh_obj
+        if FreeCAD.GuiUp:
+            from .gui.view_provider import ViewProviderQuadPatch
+            ViewProviderQuadPatch(obj.ViewObject)
+            mesh_obj.ViewObject.Visibility = False
+        if recompute:
+            obj.recompute()
+            if obj.Status != "OK":
+                raise QuadPatchError(f"{mesh_obj.Label}: {obj.Status}")
+    except Exception:
+        if FreeCAD.GuiUp and mesh_obj.ViewObject is not None:
+            mesh_obj.ViewObject.Visibility = True
+        doc.removeObject(obj.Name)
+        raise
+    return obj

@@ -1,0 +1,139 @@
+"""Task panel editing a QuadPatch feature: parameters, Apply with live results, OK/Cancel.
+
+The whole edit is one transaction: OK commits it, Cancel aborts it and puts
+the parameters the feature had when the panel opened back.
+"""
+import FreeCAD
+import FreeCADGui
+from PySide import QtCore, QtGui
+
+from .. import feature
+from . import icon
+
+tr = FreeCAD.Qt.translate
+
+# property -> (minimum, maximum, step, decimals or None for integers, suffix)
+RANGES = {
+    "Qmax": (0.0, 360.0, 5.0, 1, " \u00b0"),
+    "PhiMin": (0.0, 180.0, 5.0, 1, " \u00b0"),
+    "MinPolygonQuads": (1, 100000, 1, None, ""),
+    "Degree": (1, 5, 1, None, ""),
+}
+
+
+def _buttons(*names):
+    value = 0
+    for name in names:
+        flag = getattr(QtGui.QDialogButtonBox, name)
+        value |= int(getattr(flag, "value", flag))   # PySide6 enums carry .value
+    return value
+
+
+class QuadPatchTaskPanel:
+    def __init__(self, obj):
+        self.obj = obj
+        self.doc = obj.Document
+        self.saved = feature.parameters(obj)
+        self.doc.openTransaction(tr("QuadPatch", "Edit QuadPatch parameters"))
+        self.form = QtGui.QWidget()
+        self.form.setWindowTitle(tr("QuadPatch", "QuadPatch parameters"))
+        self.form.setWindowIcon(QtGui.QIcon(icon("QuadPatchFeature")))
+        layout = QtGui.QFormLayout(self.form)
+        self.widgets = {}
+        tips = {p[0]: p[3] for p in feature.PARAMETERS}
+        for name in feature.PARAMETER_NAMES:
+            widget = self._make_widget(name)
+            widget.setToolTip(tr("App::Property", tips[name]))
+            self.widgets[name] = widget
+            layout.addRow(tr("QuadPatch", name), widget)
+        self.results = QtGui.QLabel()
+        self.results.setTextInteractionFlags(QtCore.Qt.TextSelectableByMouse)
+        layout.addRow(self.results)
+        self.show_parameters(self.saved)
+        self.show_results()
+
+    def _make_widget(self, name):
+        if name == "Method":
+            widget = QtGui.QComboBox()
+            widget.addItems(list(feature.METHODS))
+        elif name in ("Periodic", "KeepTriangles"):
+            widget = QtGui.QCheckBox()
+        else:
+            low, high, step, decimals, suffix = RANGES[name]
+            widget = QtGui.QSpinBox() if decimals is None else QtGui.QDoubleSpinBox()
+            if decimals is not None:
+                widget.setDecimals(decimals)
+            widget.setRange(low, high)
+            widget.setSingleStep(step)
+            widget.setSuffix(suffix)
+        return widget
+
+    def show_parameters(self, values):
+        for name, value in values.items():
+            widget = self.widgets[name]
+            if isinstance(widget, QtGui.QComboBox):
+                widget.setCurrentIndex(max(0, widget.findText(str(value))))
+            elif isinstance(widget, QtGui.QCheckBox):
+                widget.setChecked(bool(value))
+            else:
+                widget.setValue(value)
+
+    def values(self):
+        out = {}
+        for name, widget in self.widgets.items():
+            if isinstance(widget, QtGui.QComboBox):
+                out[name] = widget.currentText()
+            elif isinstance(widget, QtGui.QCheckBox):
+                out[name] = widget.isChecked()
+            else:
+                out[name] = widget.value()
+        return out
+
+    def show_results(self):
+        o = self.obj
+        if o.Status != "OK":
+            text = tr("QuadPatch", "Error: {}").format(o.Status) if o.Status else ""
+        else:
+            text = tr("QuadPatch", "{} patches, {} quads, {:.1f}% of the triangles covered, {} left over\n"
+                                   "{} faces, closed: {}, valid: {}, max gap {:.3g} mm").format(
+                o.Patches, o.Quads, o.Coverage, o.LeftoverTriangles, o.Faces,
+                tr("QuadPatch", "yes") if o.Closed else tr("QuadPatch", "no"),
+                tr("QuadPatch", "yes") if o.Valid else tr("QuadPatch", "no"), o.MaxGap)
+        self.results.setText(text)
+
+    def apply(self):
+        """Write the panel's values and recompute, so the result numbers are live."""
+        values = self.values()
+        if values != feature.parameters(self.obj) or self.obj.Status != "OK":
+            feature.set_parameters(self.obj, values)
+            self.obj.recompute()
+            FreeCADGui.updateGui()
+        self.show_results()
+
+    # Task dialog interface -------------------------------------------------
+    def getStandardButtons(self):
+        return _buttons("Ok", "Apply", "Cancel")
+
+    def clicked(self, button):
+        if button == _buttons("Apply"):
+            self.apply()
+
+    def accept(self):
+        self.apply()
+        self.doc.commitTransaction()
+        self._close()
+        return True
+
+    def reject(self):
+        self.doc.abortTransaction()
+        if feature.parameters(self.obj) != self.saved:   # nothing to abort when undo is off
+            feature.set_parameters(self.obj, self.saved)
+        if self.obj.isTouched():
+            self.obj.recompute()
+        self._close()
+        return True
+
+    def _close(self):
+        FreeCADGui.Control.closeDialog()
+        if FreeCADGui.ActiveDocument is not None:
+            FreeCADGui.ActiveDocument.resetEdit()
