@@ -1,0 +1,364 @@
+#!/usr/bin/python3
+"""QuadPatch benchmark: the paper's Table 1 on our meshes, plus the targets of issues 2, 3 and 5.
+
+    /usr/bin/python3 benchmarks/bench.py [--meshes DIR] [--method paper|improved|both]
+                                         [--big] [--cad] [--freecad-route all|none|NAME,...]
+                                         [--only NAME,...] [--repeat N] [--json OUT]
+
+Runs the core on every mesh file in DIR (default ../shared/meshes beside the
+repository) plus the generated 68 x 69 torus of the paper, each job in its
+own process so that peak memory is per mesh.  Every decomposition is checked
+(true grids of input vertices, cells made of input triangle pairs, every
+triangle exactly once) before its numbers are shown.  ``--big`` adds
+generated 1,000,000 and 5,000,000-triangle sheets; ``--cad`` adds the
+end-to-end conversion to STEP beside FreeCAD's own route (Mesh ->
+Part.Shape.makeShapeFromMesh -> exportStep), which is slow (~290 s on the
+bunny) and so by default runs only on meshes of at most 20,000 triangles.
+Tables are printed as aligned text, then again as markdown.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+
+from tables import Table, megabytes, percent, ratio, seconds  # noqa: E402
+
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".amf", ".smf", ".bms", ".ast")
+TORUS = {"kind": "torus", "m": 68, "n": 69}
+BIG = (1_000_000, 5_000_000)
+FREECAD_ROUTE_DEFAULT_MAX = 20_000      # triangles; the route takes minutes above this
+
+# The paper's Table 1, for the meshes we have (its fandisk is a different, 23,964-triangle mesh).
+PAPER = {"bunny": (69_451, 1_932, 0.8998), "torus 68x69": (9_384, 1, 1.0)}
+# FreeCAD's route on the bunny as measured in issue 3, used when the route is not run here.
+ISSUE3_FREECAD_BUNNY = {"seconds": 290.0, "step_bytes": 178e6, "faces": 69_451}
+
+
+# --------------------------------------------------------------------------- what to run
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--meshes", default=os.path.join(REPO, "..", "shared", "meshes"),
+                    help="folder of mesh files (default: ../shared/meshes beside the repository)")
+    ap.add_argument("--method", choices=("paper", "improved", "both"), default="both")
+    ap.add_argument("--big", action="store_true", help="add generated 1,000,000 and 5,000,000-triangle meshes")
+    ap.add_argument("--cad", action="store_true", help="add the end-to-end STEP conversion beside FreeCAD's route")
+    ap.add_argument("--freecad-route", default=None, metavar="all|none|NAME,...",
+                    help=f"meshes on which to run FreeCAD's own route with --cad "
+                         f"(default: those of at most {FREECAD_ROUTE_DEFAULT_MAX:,} triangles)")
+    ap.add_argument("--only", default=None, metavar="NAME,...", help="run only meshes whose name contains one of these")
+    ap.add_argument("--repeat", type=int, default=1, help="time each decomposition N times and keep the best")
+    ap.add_argument("--timeout", type=float, default=1800, help="seconds allowed per job (default 1800)")
+    ap.add_argument("--json", default=None, metavar="OUT", help="also write every measurement to this JSON file")
+    ap.add_argument("--decompose", default=None, metavar="MODULE:FUNCTION",
+                    help="benchmark another decompose function (e.g. a stand-in while the core is unfinished)")
+    return ap.parse_args(argv)
+
+
+def mesh_sources(args):
+    """[(name, source)] in table order: files sorted by name, then the torus, then the big sheets."""
+    out = []
+    folder = os.path.abspath(args.meshes)
+    if os.path.isdir(folder):
+        for entry in sorted(os.listdir(folder)):
+            if entry.lower().endswith(MESH_SUFFIXES):
+                out.append((os.path.splitext(entry)[0], {"kind": "file", "path": os.path.join(folder, entry)}))
+    else:
+        print(f"bench: no mesh folder at {folder}; running generated meshes only", file=sys.stderr)
+    out.append(("torus 68x69", dict(TORUS)))
+    if args.big:
+        for n in BIG:
+            out.append((f"grid {n // 1_000_000}M", {"kind": "big", "triangles": n}))
+    if args.only:
+        wanted = [w.strip().lower() for w in args.only.split(",") if w.strip()]
+        out = [(name, src) for name, src in out if any(w in name.lower() for w in wanted)]
+    return out
+
+
+def methods(args):
+    return ["paper", "improved"] if args.method == "both" else [args.method]
+
+
+def wants_freecad_route(args, name, triangles):
+    choice = args.freecad_route
+    if choice is None:
+        return triangles is not None and triangles <= FREECAD_ROUTE_DEFAULT_MAX
+    choice = choice.strip().lower()
+    if choice == "all":
+        return True
+    if choice == "none":
+        return False
+    return any(w.strip() and w.strip() in name.lower() for w in choice.split(","))
+
+
+def run_job(job, timeout):
+    """Run one job in a fresh worker process and return its result dict."""
+    with tempfile.TemporaryDirectory(prefix="qp-bench-") as folder:
+        job_path = os.path.join(folder, "job.json")
+        result_path = os.path.join(folder, "result.json")
+        with open(job_path, "w") as fh:
+            json.dump(job, fh)
+        label = f"{job['kind']} {job['name']}" + (f" ({job['method']})" if job.get("method") else "")
+        print(f"bench: {label} ...", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        try:
+            proc = subprocess.run([sys.executable, os.path.join(HERE, "worker.py"), job_path, result_path],
+                                  stdout=sys.stderr, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return {"name": job["name"], "error": f"no result within {timeout:.0f} s"}
+        if not os.path.exists(result_path):
+            return {"name": job["name"], "error": f"worker died (exit status {proc.returncode})"}
+        with open(result_path) as fh:
+            result = json.load(fh)
+        print(f"bench: {label} done in {time.perf_counter() - t0:.1f} s"
+              + (f" -- {result['error']}" if "error" in result else ""), file=sys.stderr, flush=True)
+        return result
+
+
+# --------------------------------------------------------------------------- tables
+
+def paper_reference(name, triangles):
+    for key, (tris, patches, coverage) in PAPER.items():
+        if key in name.lower() and tris == triangles:
+            return f"{patches:,} / {percent(coverage)}"
+    return ""
+
+
+def shape_text(shape):
+    return f"{shape[0]}×{shape[1]}" if shape and shape[0] else "–"
+
+
+def stage_names(rows):
+    names = []
+    for r in rows:
+        for k in r.get("stages", {}):
+            if k not in names:
+                names.append(k)
+    return names
+
+
+def core_table(results, method):
+    rows = [r for r in results if r.get("method") == method]
+    stages = stage_names(rows)
+    table = Table(f"Core decomposition, method={method} (Table 1 of the paper, extended)",
+                  ["mesh", "triangles", "patches", "≥2 quads", "1×1", "coverage", "leftover", "CAD faces",
+                   "largest"] + [f"{s} s" for s in stages] + ["total s", "peak MB", "valid", "paper: patches / coverage"],
+                  note="CAD faces = patches + leftover non-degenerate triangles; largest = quad rows × columns; "
+                       "peak MB = resident memory of the process running the decomposition (mesh included).")
+    for r in rows:
+        if "error" in r:
+            table.add(r["name"], *(["–"] * (len(table.header) - 2)), r["error"])
+            continue
+        table.add(r["name"], r["triangles"], r["patches"], r["patches_ge2"], r["patches_1x1"], percent(r["coverage"]),
+                  r["leftover"], r["cad_faces"], shape_text(r["largest"]),
+                  *[seconds(r["stages"].get(s)) for s in stages],
+                  seconds(r["seconds"]), megabytes(r["peak_mb"]), r["valid"],
+                  paper_reference(r["name"], r["triangles"]))
+    return table
+
+
+def comparison_table(results):
+    by = {}
+    for r in results:
+        if "method" in r:
+            by.setdefault(r["name"], {})[r["method"]] = r
+    table = Table("Paper method vs improved method (same run)",
+                  ["mesh", "triangles",
+                   "paper patches", "paper ≥2q", "paper cov.", "paper leftover", "paper faces", "paper s",
+                   "impr. patches", "impr. ≥2q", "impr. cov.", "impr. leftover", "impr. faces", "impr. s",
+                   "faces impr./paper", "time impr./paper"])
+    for name, pair in by.items():
+        p, i = pair.get("paper", {}), pair.get("improved", {})
+        cells = [name, p.get("triangles", i.get("triangles"))]
+        for r in (p, i):
+            if not r or "error" in r:
+                cells += [r.get("error", "–") if r else "–"] + ["–"] * 5
+            else:
+                cells += [r["patches"], r["patches_ge2"], percent(r["coverage"]), r["leftover"], r["cad_faces"],
+                          seconds(r["seconds"])]
+        ok = p and i and "error" not in p and "error" not in i
+        cells += [ratio(i["cad_faces"], p["cad_faces"], 2) if ok else "–",
+                  ratio(i["seconds"], p["seconds"], 2) if ok else "–"]
+        table.add(*cells)
+    return table
+
+
+def cad_table(cad, route):
+    stages = stage_names(cad.values())
+    table = Table("End to end: QuadPatch STEP vs FreeCAD's own route (Mesh -> makeShapeFromMesh(0.05) -> exportStep)",
+                  ["mesh", "triangles"] + [f"QP {s} s" for s in stages] +
+                  ["QP total s", "QP faces", "QP STEP MB", "closed", "valid", "QP peak MB",
+                   "FC read s", "FC shape s", "FC export s", "FC total s", "FC faces", "FC STEP MB", "FC peak MB",
+                   "speed-up", "size ratio"],
+                  note="QP = freecad.quadpatch.cad.convert.run_convert; FC = FreeCAD's route, "
+                       "run in the same session on the same file ('not run' where skipped: see --freecad-route).")
+    for name, (triangles, q) in cad.items():
+        f = route.get(name)
+        cells = [name, triangles]
+        if "error" in q:
+            cells += ["–"] * len(stages) + [q["error"]] + ["–"] * 5
+        else:
+            cells += [seconds(q["stages"].get(s)) for s in stages]
+            cells += [seconds(q["seconds"]), q.get("faces"), mb(q.get("step_bytes")), q.get("closed"),
+                      q.get("valid"), megabytes(q.get("peak_mb"))]
+        if f is None:
+            cells += ["not run"] + ["–"] * 6
+        elif "error" in f:
+            cells += [f["error"]] + ["–"] * 6
+        else:
+            st = f["stages"]
+            cells += [seconds(st["read"]), seconds(st["makeShapeFromMesh"]), seconds(st["exportStep"]),
+                      seconds(f["seconds"]), f["faces"], mb(f["step_bytes"]), megabytes(f["peak_mb"])]
+        both = f and "error" not in f and "error" not in q
+        cells += [ratio(f["seconds"], q["seconds"], 0) if both else "–",
+                  ratio(q.get("step_bytes"), f["step_bytes"], 3) if both else "–"]
+        table.add(*cells)
+    return table
+
+
+def mb(nbytes):
+    return "–" if nbytes is None else f"{nbytes / 1e6:.2f}"
+
+
+# --------------------------------------------------------------------------- targets of the issues
+
+def find(results, name_part, method=None, triangles=None):
+    for r in results:
+        if name_part in r["name"].lower() and "error" not in r and (method is None or r.get("method") == method) \
+                and (triangles is None or r.get("triangles") == triangles):
+            return r
+    return None
+
+
+def targets_table(results, cad, route):
+    table = Table("Targets (issues 2, 3, 5), measured in this run", ["issue", "target", "measured", "result"])
+
+    def check(issue, target, measured, passed):
+        table.add(issue, target, measured, "–" if passed is None else ("pass" if passed else "FAIL"))
+
+    bunny = find(results, "bunny", "paper", 69_451)
+    if bunny:
+        check("2", "bunny decomposed in ≤ 0.5 s (paper method)", f"{seconds(bunny['seconds'])} s", bunny["seconds"] <= 0.5)
+    for method in ("paper", "improved"):
+        big = find(results, "grid 1m", method)
+        if big:
+            check("2", f"1,000,000 triangles in ≤ 10 s, ≤ 2 GB ({method})",
+                  f"{seconds(big['seconds'])} s, {megabytes(big['peak_mb'])} MB",
+                  big["seconds"] <= 10 and big["peak_mb"] <= 2048)
+        torus = find(results, "torus", method)
+        if torus:
+            check("2", f"torus 68×69: one periodic patch, 100 % ({method})",
+                  f"{torus['patches']} patch(es), {percent(torus['coverage'])}, {torus['periodic_patches']} periodic",
+                  torus["patches"] == 1 and torus["coverage"] == 1.0 and torus["periodic_patches"] == 1)
+    invalid = [f"{r['name']} ({r['method']})" for r in results if "error" not in r and not r.get("valid", True)]
+    check("2", "every decomposition valid", ", ".join(invalid) or "all valid", not invalid)
+
+    bunny_i = find(results, "bunny", "improved", 69_451)
+    if bunny_i:
+        check("5", "bunny ≥ 95 % with ≤ 1,000 patches (improved)",
+              f"{percent(bunny_i['coverage'])}, {bunny_i['patches']:,} patches",
+              bunny_i["coverage"] >= 0.95 and bunny_i["patches"] <= 1000)
+    fandisk = find(results, "fandisk", "improved")
+    if fandisk:
+        check("5", "fandisk ≥ 99 % with ≤ 150 patches (improved)",
+              f"{percent(fandisk['coverage'])}, {fandisk['patches']:,} patches",
+              fandisk["coverage"] >= 0.99 and fandisk["patches"] <= 150)
+    pairs = {}
+    for r in results:
+        if "error" not in r and "method" in r:
+            pairs.setdefault(r["name"], {})[r["method"]] = r
+    pairs = {n: p for n, p in pairs.items() if len(p) == 2}
+    if pairs:
+        worse = [n for n, p in pairs.items() if p["improved"]["cad_faces"] > p["paper"]["cad_faces"]
+                 or p["improved"]["coverage"] < p["paper"]["coverage"]]
+        check("5", "no mesh with more CAD faces or lower coverage than the paper method",
+              ", ".join(worse) or "none worse", not worse)
+        slow = max(pairs.items(), key=lambda kv: kv[1]["improved"]["seconds"] / max(kv[1]["paper"]["seconds"], 1e-9))
+        factor = slow[1]["improved"]["seconds"] / max(slow[1]["paper"]["seconds"], 1e-9)
+        check("5", "improved at most 2× the paper method's time", f"worst {factor:.2f}× ({slow[0]})", factor <= 2)
+
+    for name, (triangles, q) in cad.items():
+        if "bunny" not in name.lower() or "error" in q:
+            continue
+        f = route.get(name)
+        measured_here = f is not None and "error" not in f
+        ref = f if measured_here else ISSUE3_FREECAD_BUNNY
+        source = "this run" if measured_here else "issue 3's figures"
+        check("3", f"bunny end to end ≥ 50× faster than FreeCAD's route ({source})",
+              f"{seconds(q['seconds'])} s vs {seconds(ref['seconds'])} s = {ref['seconds'] / q['seconds']:.0f}×",
+              ref["seconds"] / q["seconds"] >= 50)
+        if q.get("step_bytes"):
+            check("3", f"bunny STEP ≤ 1/10 of FreeCAD's ({source})",
+                  f"{mb(q['step_bytes'])} MB vs {mb(ref['step_bytes'])} MB", q["step_bytes"] * 10 <= ref["step_bytes"])
+        check("3", "bunny STEP watertight (closed, valid)", f"closed={q.get('closed')}, valid={q.get('valid')}",
+              None if q.get("closed") is None else bool(q.get("closed")) and bool(q.get("valid")))
+    return table
+
+
+# --------------------------------------------------------------------------- main
+
+def main(argv=None):
+    args = parse_args(argv)
+    sources = mesh_sources(args)
+    if not sources:
+        print("bench: no mesh matches --only", file=sys.stderr)
+        return 2
+    started = time.time()
+    results = []
+    triangles_of = {}
+    for name, source in sources:
+        for method in methods(args):
+            job = {"kind": "core", "name": name, "source": source, "method": method, "repeat": args.repeat,
+                   "decompose": args.decompose}
+            r = run_job(job, args.timeout)
+            r["method"] = method
+            results.append(r)
+            if "triangles" in r:
+                triangles_of[name] = r["triangles"]
+    cad, route = {}, {}
+    if args.cad:
+        for name, source in sources:
+            if source["kind"] == "big":
+                continue        # far beyond FreeCAD's route; the core table has their numbers
+            cad[name] = (triangles_of.get(name), run_job({"kind": "cad", "name": name, "source": source,
+                                                          "method": methods(args)[-1]}, args.timeout))
+            if wants_freecad_route(args, name, triangles_of.get(name)):
+                route[name] = run_job({"kind": "freecad", "name": name, "source": source}, args.timeout)
+
+    tables = [core_table(results, m) for m in methods(args)]
+    if args.method == "both":
+        tables.append(comparison_table(results))
+    if cad:
+        tables.append(cad_table(cad, route))
+    tables.append(targets_table(results, cad, route))
+    header = (f"QuadPatch benchmark, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(started))}, "
+              f"{os.cpu_count()} cores, Python {sys.version.split()[0]}"
+              + (f", decompose={args.decompose}" if args.decompose else "")
+              + (f", best of {args.repeat}" if args.repeat > 1 else ""))
+    print(header)
+    print()
+    for t in tables:
+        print(t.text())
+        print()
+    print("---- markdown ----")
+    print()
+    print(header)
+    print()
+    for t in tables:
+        print(t.markdown())
+        print()
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"header": header, "core": results, "cad": cad, "freecad_route": route}, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
