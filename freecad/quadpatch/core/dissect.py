@@ -227,3 +227,227 @@ def greedy_rectangles(mask) -> List[Rect]:
         sub = m[top:int(r0.max()) + 1, lft:int(c0.max()) + 1].tolist()
         return [(r + top, c + lft, h, w) for r, c, h, w in _greedy_small(sub, todo)]
     return _greedy_large(m)
+
+
+# ---------------------------------------------------------------- minimum
+
+
+def _max_independent_chords(hch: np.ndarray, vch: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Which chords to keep: a largest set with no two touching.
+
+    A horizontal and a vertical chord conflict when they cross or share an
+    end (two chords of one direction never touch).  The conflict graph is
+    bipartite, so the largest conflict-free set is the complement of a
+    minimum vertex cover, built from a maximum matching (Konig).
+    hch rows: (line, first point, last point); vch likewise.
+    """
+    nh, nv = len(hch), len(vch)
+    keep_h = np.ones(nh, dtype=bool)
+    keep_v = np.ones(nv, dtype=bool)
+    if not nh or not nv:
+        return keep_h, keep_v
+    hits = ((hch[:, 1, None] <= vch[None, :, 0]) & (vch[None, :, 0] <= hch[:, 2, None])
+            & (vch[None, :, 1] <= hch[:, 0, None]) & (hch[:, 0, None] <= vch[None, :, 2]))
+    hi, vi = np.nonzero(hits)
+    if not len(hi):
+        return keep_h, keep_v
+    adj: List[List[int]] = [[] for _ in range(nh)]
+    for a, b in zip(hi.tolist(), vi.tolist()):
+        adj[a].append(b)
+    match_h = [-1] * nh
+    match_v = [-1] * nv
+    # Greedy start, then augmenting paths (iterative DFS, no recursion limit).
+    for a in range(nh):
+        for b in adj[a]:
+            if match_v[b] < 0:
+                match_h[a], match_v[b] = b, a
+                break
+    for root in range(nh):
+        if match_h[root] >= 0 or not adj[root]:
+            continue
+        visited = [False] * nv
+        stack = [(root, 0)]
+        via: List[int] = []  # via[k]: the v vertex entered from stack[k]
+        while stack:
+            a, pos = stack[-1]
+            edges = adj[a]
+            while pos < len(edges) and visited[edges[pos]]:
+                pos += 1
+            if pos == len(edges):
+                stack.pop()
+                if via:
+                    via.pop()
+                continue
+            stack[-1] = (a, pos + 1)
+            b = edges[pos]
+            visited[b] = True
+            if match_v[b] < 0:
+                # Flip the path root -> ... -> a -> b.
+                via.append(b)
+                for (u, _), x in zip(stack, via):
+                    match_h[u], match_v[x] = x, u
+                break
+            via.append(b)
+            stack.append((match_v[b], 0))
+    # Konig: Z = reachable from free h vertices by alternating paths.
+    zh = [False] * nh
+    zv = [False] * nv
+    todo = [a for a in range(nh) if match_h[a] < 0]
+    for a in todo:
+        zh[a] = True
+    while todo:
+        a = todo.pop()
+        for b in adj[a]:
+            if not zv[b]:
+                zv[b] = True
+                u = match_v[b]
+                if u >= 0 and not zh[u]:
+                    zh[u] = True
+                    todo.append(u)
+    keep_h = np.array(zh, dtype=bool)
+    keep_v = ~np.array(zv, dtype=bool)
+    return keep_h, keep_v
+
+
+def _chords(edges: np.ndarray, concave: np.ndarray) -> np.ndarray:
+    """Runs of interior edges along rows of ``edges`` that join two concave points.
+
+    edges[line, k] says the unit edge k..k+1 on that grid line is interior;
+    concave[line, k] says grid point k on that line is concave.  A run of
+    interior edges passes only through points with all four cells present,
+    so a concave point sees along the line exactly as far as its run goes.
+    Returns rows (line, first point, last point).
+    """
+    lines, n = edges.shape
+    pad = np.zeros((lines, n + 2), dtype=np.int8)
+    pad[:, 1:-1] = edges
+    step = np.diff(pad, axis=1)
+    sl, sp = np.nonzero(step == 1)
+    el, ep = np.nonzero(step == -1)  # both in row-major order: pairs line up
+    ok = concave[sl, sp] & concave[el, ep]
+    return np.stack([sl[ok], sp[ok], ep[ok]], axis=1)
+
+
+def _rectangles_from_cuts(m: np.ndarray, hcut: np.ndarray, vcut: np.ndarray) -> List[Rect]:
+    """Read the pieces off the cuts; each must be a rectangle.
+
+    hcut[i, c]: the edge on horizontal grid line i above cell (i, c) is cut;
+    vcut[r, j]: the edge on vertical grid line j left of cell (r, j) is cut.
+    A piece's top-left cell is closed on its top and left, its width is the
+    distance to the first closed right side, its height likewise downwards.
+    """
+    h, w = m.shape
+    open_right = np.zeros_like(m)
+    open_right[:, :-1] = m[:, :-1] & m[:, 1:] & ~vcut[:, 1:-1]
+    open_down = np.zeros_like(m)
+    open_down[:-1] = m[:-1] & m[1:] & ~hcut[1:-1]
+    open_left = np.zeros_like(m)
+    open_left[:, 1:] = open_right[:, :-1]
+    open_up = np.zeros_like(m)
+    open_up[1:] = open_down[:-1]
+    rr, cc = np.nonzero(m & ~open_left & ~open_up)
+    width = _runs_right(open_right)[rr, cc] + 1
+    height = _runs_down(open_down)[rr, cc] + 1
+    order = np.lexsort((cc, rr, -(width * height)))
+    return [tuple(x) for x in np.stack([rr, cc, height, width], axis=1)[order].tolist()]
+
+
+def min_rectangles(mask, prefer: Optional[str] = "fewer-t") -> List[Rect]:
+    """A partition of the True cells into the fewest rectangles.
+
+    Per 4-connected piece the optimum is R - L + 1 - H (R concave corners,
+    H holes, L the largest set of pairwise non-touching chords joining two
+    concave corners through the inside).  We cut along such a set of chords,
+    then give every concave corner still unresolved one cut that runs until
+    it meets the boundary or an earlier cut.  Grid points where two cells
+    meet only at a corner have no inside edge at all and need no cut.
+
+    ``prefer`` picks the direction of those single cuts, which does not
+    change the count: ``"fewer-t"`` (default) prefers a cut ending on the
+    boundary over one ending on another cut (that would make a T-junction
+    between two patches), then the shorter; ``"short"`` takes the shorter;
+    ``None`` always cuts vertically.  Returns ``(r0, c0, h, w)`` tuples,
+    largest first, ties by (r0, c0).  Raises ``ValueError`` for a mask that
+    is not 2-D booleans (or 0/1) or an unknown ``prefer``.
+    """
+    if prefer not in PREFER:
+        raise ValueError(f"prefer must be one of {PREFER}, got {prefer!r}")
+    m = _as_mask(mask)
+    if not m.any():
+        return []
+    h, w = m.shape
+    pad = np.zeros((h + 2, w + 2), dtype=bool)
+    pad[1:-1, 1:-1] = m
+    # Grid point (i, j) has cells nw=(i-1, j-1), ne, sw, se around it.
+    nw, ne, sw, se = pad[:-1, :-1], pad[:-1, 1:], pad[1:, :-1], pad[1:, 1:]
+    count = nw.astype(np.int8) + ne + sw + se
+    concave = count == 3
+    hcut = np.zeros((h + 1, w), dtype=bool)
+    vcut = np.zeros((h, w + 1), dtype=bool)
+    if not concave.any():
+        return _rectangles_from_cuts(m, hcut, vcut)
+
+    # Interior edges: hedge[i, c] on horizontal line i between cells (i-1, c)
+    # and (i, c); vedge[r, j] on vertical line j between (r, j-1) and (r, j).
+    hedge = np.zeros((h + 1, w), dtype=bool)
+    hedge[1:-1] = m[:-1] & m[1:]
+    vedge = np.zeros((h, w + 1), dtype=bool)
+    vedge[:, 1:-1] = m[:, :-1] & m[:, 1:]
+    hch = _chords(hedge, concave)
+    vch = _chords(vedge.T, concave.T)
+    keep_h, keep_v = _max_independent_chords(hch, vch)
+    touched = np.zeros((h + 1, w + 1), dtype=bool)
+    for i, a, b in hch[keep_h].tolist():
+        hcut[i, a:b] = True
+        touched[i, a:b + 1] = True
+    for j, a, b in vch[keep_v].tolist():
+        vcut[a:b, j] = True
+        touched[a:b + 1, j] = True
+
+    left_over = concave & ~touched
+    if left_over.any():
+        east = _runs_right(hedge)
+        west = _runs_left(hedge)
+        south = _runs_down(vedge)
+        north = _runs_up(vedge)
+        full = count == 4
+        pi, pj = np.nonzero(left_over)
+        missing_west = (~nw | ~sw)[pi, pj]
+        missing_north = (~nw | ~ne)[pi, pj]
+        for i, j, mw, mn in zip(pi.tolist(), pj.tolist(), missing_west.tolist(), missing_north.tolist()):
+            if touched[i, j]:
+                continue  # an earlier cut ended here and resolved it
+            # Horizontal option: along line i, away from the missing cell.
+            if mw:
+                reach = int(east[i, j])
+                seg = touched[i, j + 1:j + reach + 1]
+            else:
+                reach = int(west[i, j - 1])
+                seg = touched[i, j - reach:j][::-1]
+            hit = seg.argmax() if reach else 0
+            h_len = int(hit) + 1 if reach and seg[hit] else reach
+            h_t = bool(reach and seg[h_len - 1] and full[i, j + h_len if mw else j - h_len])
+            if mn:
+                reach = int(south[i, j])
+                seg = touched[i + 1:i + reach + 1, j]
+            else:
+                reach = int(north[i - 1, j])
+                seg = touched[i - reach:i, j][::-1]
+            hit = seg.argmax() if reach else 0
+            v_len = int(hit) + 1 if reach and seg[hit] else reach
+            v_t = bool(reach and seg[v_len - 1] and full[i + v_len if mn else i - v_len, j])
+            if prefer is None:
+                vertical = True
+            elif prefer == "short":
+                vertical = v_len <= h_len
+            else:
+                vertical = (v_t, v_len) <= (h_t, h_len)
+            if vertical:
+                a, b = (i, i + v_len) if mn else (i - v_len, i)
+                vcut[a:b, j] = True
+                touched[a:b + 1, j] = True
+            else:
+                a, b = (j, j + h_len) if mw else (j - h_len, j)
+                hcut[i, a:b] = True
+                touched[i, a:b + 1] = True
+    return _rectangles_from_cuts(m, hcut, vcut)
