@@ -83,24 +83,75 @@ def quad_sides(tri, tri_nbr, cand_t, cand_k, corners, quad_area) -> QuadSides:
     return QuadSides(corners=corners, nbr=nbr, nside=nside, rev=rev)
 
 
+# Grid positions are packed into one int, (r + BIAS) * WIDTH + (c + BIAS):
+# cheaper to hash and to shift than (r, c) tuples in the hot loop.
+WIDTH = 1 << 31
+BIAS = 1 << 30
+
+
+def pack(r, c):
+    return (r + BIAS) * WIDTH + (c + BIAS)
+
+
+def unpack(keys: np.ndarray) -> np.ndarray:
+    """(K,) packed keys -> (K, 2) int rows and columns."""
+    keys = np.asarray(keys, dtype=np.int64)
+    return np.stack([keys // WIDTH - BIAS, keys % WIDTH - BIAS], axis=1)
+
+
 @dataclass
 class Polygon:
     """A rectilinear polygon: quads at grid cells, mesh vertices at grid points.
 
-    Coordinates along a periodic axis are kept modulo its period.
+    Keys are packed positions (see :func:`pack`); along a periodic axis they
+    are kept modulo its period.
     """
 
-    cells: Dict[Tuple[int, int], int] = field(default_factory=dict)
-    points: Dict[Tuple[int, int], int] = field(default_factory=dict)
+    cells: Dict[int, int] = field(default_factory=dict)
+    points: Dict[int, int] = field(default_factory=dict)
     period: List[Optional[int]] = field(default_factory=lambda: [None, None])
 
 
+def _frame_tables():
+    """Lookup tables over frames f = 2*rot + flip (8 ways to lay a quad on a cell).
+
+    OFFS[f][i]: packed offset of the quad's corner i from its cell.
+    MOVE[f*32 + 8*s + 2*j + rev]: (neighbour's frame, packed step) for the quad
+    across side s, entered by its side j, running the shared edge the other
+    way (rev) or the same way.
+    """
+    offs = []
+    for f in range(8):
+        rot, flip = divmod(f, 2)
+        offs.append(tuple(pack(*CORNER[(rot - i + 1) % 4 if flip else (rot + i) % 4]) - pack(0, 0)
+                          for i in range(4)))
+    move = []
+    for f in range(8):
+        rot, flip = divmod(f, 2)
+        for s in range(4):
+            d = (rot - s) % 4 if flip else (rot + s) % 4
+            d2 = (d + 2) % 4
+            for j in range(4):
+                for rev in (0, 1):
+                    nflip = flip if rev else 1 - flip
+                    nrot = (d2 + j) % 4 if nflip else (d2 - j) % 4
+                    move.append((2 * nrot + nflip, pack(*STEP[d]) - pack(0, 0)))
+    return tuple(offs), tuple(move)
+
+
+OFFS, MOVE = _frame_tables()
+
+
 class _Builder:
-    def __init__(self, sides: QuadSides):
+    def __init__(self, sides: QuadSides, nverts: int):
         self.C = sides.corners.tolist()
+        # Per quad and side: neighbour (or -1) and the MOVE code 8*s + 2*j + rev.
         self.N = sides.nbr.tolist()
-        self.J = sides.nside.tolist()
-        self.R = sides.rev.tolist()
+        self.K = (8 * np.arange(4)[None, :] + 2 * sides.nside + sides.rev).tolist()
+        # Where each vertex sits in the polygon being grown (valid if wpoly == pid).
+        self.wpoly = [-1] * nverts
+        self.wkey = [0] * nverts
+        self.pid = 0
 
     def label_area(self, quads: List[int], placed: bytearray, periodic: bool) -> List[Polygon]:
         """Split one area (quad ids, best first) into polygons."""
@@ -112,93 +163,124 @@ class _Builder:
         return polys
 
     def _grow(self, seed, placed, periodic) -> Polygon:
-        C, N, J, R = self.C, self.N, self.J, self.R
+        C, N, K = self.C, self.N, self.K
+        wpoly, wkey = self.wpoly, self.wkey
+        self.pid += 1
+        pid = self.pid
         poly = Polygon()
         cells = poly.cells
         points = poly.points
-        where = {}          # vertex -> grid point
-        period = poly.period
+        pget = points.get
         failed = set()
-        queue = deque([(seed, 0, 0, 0, False)])
+        queue = deque([(seed, pack(0, 0), 0)])
+        pop = queue.popleft
+        push = queue.append
         while queue:
-            q, r, c, rot, flip = queue.popleft()
+            q, key, f = pop()
             if placed[q]:
                 continue
-            while True:
-                spots = self._spots(q, r, c, rot, flip, period)
-                ok, clash = self._fits(q, spots, r, c, cells, points, where, period)
-                if ok or not periodic or clash is None:
-                    break
-                if not self._try_period(clash, poly, where, failed):
-                    ok = False
-                    break
-                cells, points = poly.cells, poly.points
-                r, c = self._norm(r, c, period)
-            if not ok:
-                continue
-            r, c = self._norm(r, c, period)
-            placed[q] = 1
-            cells[(r, c)] = q
             cq = C[q]
-            for i in range(4):
-                points[spots[i]] = cq[i]
-                where[cq[i]] = spots[i]
-            nq, jq, rq = N[q], J[q], R[q]
-            for s in range(4):
-                n = nq[s]
-                if n < 0 or placed[n]:
+            if poly.period[0] is None and poly.period[1] is None:
+                # Fast path: a plain grid, no modular arithmetic.
+                if key in cells:
                     continue
-                d = (rot - s) % 4 if flip else (rot + s) % 4
-                d2 = (d + 2) % 4
-                j = jq[s]
-                nflip = flip if rq[s] else not flip
-                nrot = (d2 + j) % 4 if nflip else (d2 - j) % 4
-                dr, dc = STEP[d]
-                queue.append((n, r + dr, c + dc, nrot, nflip))
+                spots = [key + o for o in OFFS[f]]
+                clash = None
+                for i in range(4):
+                    g = spots[i]
+                    v = cq[i]
+                    have = pget(g)
+                    if have is not None and have != v:
+                        break
+                    if wpoly[v] == pid and wkey[v] != g and clash is None:
+                        clash = (wkey[v], g)
+                else:
+                    if clash is not None:
+                        if not periodic or not self._try_period(clash, poly, failed):
+                            continue
+                        spots = self._place_periodic(q, key, f, poly, failed, periodic)
+                        if spots is None:
+                            continue
+                        cells, points = poly.cells, poly.points
+                        pget = points.get
+                        key = self._norm(key, poly.period)
+                    placed[q] = 1
+                    cells[key] = q
+                    for i in range(4):
+                        g = spots[i]
+                        v = cq[i]
+                        points[g] = v
+                        wpoly[v] = pid
+                        wkey[v] = g
+                    base = 32 * f
+                    for n, k in zip(N[q], K[q]):
+                        if n >= 0 and not placed[n]:
+                            nf, step = MOVE[base + k]
+                            push((n, key + step, nf))
+                continue
+            spots = self._place_periodic(q, key, f, poly, failed, periodic)
+            if spots is None:
+                continue
+            cells, points = poly.cells, poly.points
+            pget = points.get
+            key = self._norm(key, poly.period)
+            placed[q] = 1
+            cells[key] = q
+            for i in range(4):
+                g = spots[i]
+                v = cq[i]
+                points[g] = v
+                wpoly[v] = pid
+                wkey[v] = g
+            base = 32 * f
+            for n, k in zip(N[q], K[q]):
+                if n >= 0 and not placed[n]:
+                    nf, step = MOVE[base + k]
+                    push((n, key + step, nf))
         return poly
 
     @staticmethod
-    def _norm(r, c, period):
+    def _norm(key, period):
         pr, pc = period
+        if not pr and not pc:
+            return key
+        r, c = divmod(key, WIDTH)
+        r -= BIAS
+        c -= BIAS
         if pr:
             r %= pr
         if pc:
             c %= pc
-        return r, c
+        return pack(r, c)
 
-    def _spots(self, q, r, c, rot, flip, period):
-        out = []
-        for i in range(4):
-            k = (rot - i + 1) % 4 if flip else (rot + i) % 4
-            dr, dc = CORNER[k]
-            out.append(self._norm(r + dr, c + dc, period))
-        return out
+    def _place_periodic(self, q, key, f, poly, failed, periodic):
+        """Grid points for quad q on a periodic polygon, or None if it does not fit.
 
-    def _fits(self, q, spots, r, c, cells, points, where, period):
-        """(fits, clash): clash = (vertex's grid point, wanted grid point) for
-        the first vertex already elsewhere, which may reveal a period."""
-        if self._norm(r, c, period) in cells:
-            return False, None
-        clash = None
+        May make the polygon periodic along its other axis as well.
+        """
         cq = self.C[q]
-        for i in range(4):
-            v = cq[i]
-            g = spots[i]
-            have = points.get(g)
-            at = where.get(v)
-            if have is not None and have != v:
-                return False, None
-            if at is not None and at != g:
-                if clash is None:
-                    clash = (at, g)
-                continue
-        if clash is not None:
-            return False, clash
-        return True, None
+        wpoly, wkey, pid = self.wpoly, self.wkey, self.pid
+        while True:
+            if self._norm(key, poly.period) in poly.cells:
+                return None
+            spots = [self._norm(key + o, poly.period) for o in OFFS[f]]
+            clash = None
+            for i in range(4):
+                g = spots[i]
+                v = cq[i]
+                have = poly.points.get(g)
+                if have is not None and have != v:
+                    return None
+                if wpoly[v] == pid and wkey[v] != g and clash is None:
+                    clash = (wkey[v], g)
+            if clash is None:
+                return spots
+            if not periodic or not self._try_period(clash, poly, failed):
+                return None
 
-    @staticmethod
-    def _try_period(clash, poly: Polygon, where, failed) -> bool:
-        (r0, c0), (r1, c1) = clash
+    def _try_period(self, clash, poly: Polygon, failed) -> bool:
+        """Make poly periodic along one axis if the clash is a clean wrap-around."""
+        (r0, c0), (r1, c1) = (divmod(k, WIDTH) for k in clash)
         dr, dc = r1 - r0, c1 - c0
         if dr == 0 and dc != 0 and poly.period[1] is None:
             axis, p = 1, abs(dc)
@@ -208,36 +290,28 @@ class _Builder:
             return False
         if p < MIN_PERIOD or (axis, p) in failed:
             return False
-
-        def red(key):
-            key = list(key)
-            key[axis] %= p
-            return tuple(key)
-
-        new_points = {}
-        for g, v in poly.points.items():
-            g2 = red(g)
-            if g2 in new_points:
+        period = list(poly.period)
+        period[axis] = p
+        new = []
+        for d in (poly.points, poly.cells):
+            keys = np.fromiter(d.keys(), dtype=np.int64, count=len(d))
+            rc = unpack(keys)
+            rc[:, axis] %= p
+            red = ((rc[:, 0] + BIAS) * WIDTH + (rc[:, 1] + BIAS)).tolist()
+            if len(set(red)) != len(red):
                 failed.add((axis, p))
                 return False
-            new_points[g2] = v
-        new_cells = {}
-        for g, q in poly.cells.items():
-            g2 = red(g)
-            if g2 in new_cells:
-                failed.add((axis, p))
-                return False
-            new_cells[g2] = q
-        poly.points = new_points
-        poly.cells = new_cells
+            new.append(dict(zip(red, d.values())))
+        poly.points, poly.cells = new
         poly.period[axis] = p
-        for v, g in list(where.items()):
-            where[v] = red(g)
+        wkey, wpoly, pid = self.wkey, self.wpoly, self.pid
+        for g, v in poly.points.items():
+            wkey[v] = g
         return True
 
 
-def label_areas(sides: QuadSides, area_quads: List[List[int]], periodic: bool) -> List[Polygon]:
-    builder = _Builder(sides)
+def label_areas(sides: QuadSides, area_quads: List[List[int]], periodic: bool, nverts: int) -> List[Polygon]:
+    builder = _Builder(sides, nverts)
     placed = bytearray(len(sides.corners))
     polys = []
     for quads in area_quads:

@@ -11,7 +11,7 @@ from typing import Callable, List, Tuple
 
 import numpy as np
 
-from .labelling import Polygon
+from .labelling import Polygon, unpack
 from .model import Patch
 
 Rect = Tuple[int, int, int, int]
@@ -31,7 +31,7 @@ def polygon_patches(poly: Polygon, dissect: Callable[[np.ndarray], List[Rect]],
     quad_tris: (Q, 2) input triangles of each quad; rep: welded vertex -> input
     vertex index.
     """
-    keys = np.array(list(poly.cells.keys()), dtype=np.int64).reshape(-1, 2)
+    keys = unpack(np.fromiter(poly.cells.keys(), dtype=np.int64, count=len(poly.cells)))
     qids = np.fromiter(poly.cells.values(), dtype=np.int64, count=len(keys))
     origin = [0, 0]
     size = [0, 0]
@@ -56,7 +56,7 @@ def polygon_patches(poly: Polygon, dissect: Callable[[np.ndarray], List[Rect]],
     qgrid[ul[:, 0], ul[:, 1]] = qids
 
     # Dense grid of vertex ids in the same (shifted, unrolled) frame as mask.
-    pkeys = np.array(list(poly.points.keys()), dtype=np.int64).reshape(-1, 2)
+    pkeys = unpack(np.fromiter(poly.points.keys(), dtype=np.int64, count=len(poly.points)))
     pvals = np.fromiter(poly.points.values(), dtype=np.int64, count=len(pkeys))
     psize = [size[a] if poly.period[a] else size[a] + 1 for a in (0, 1)]
     plocal = pkeys - np.array(origin)

@@ -78,7 +78,7 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
         # Best quad first: rank order within the area (quad ids follow growth order).
         ids = np.arange(lo, hi)
         area_quads.append(ids[np.argsort(quad_rank[lo:hi], kind="stable")].tolist())
-    polys = label_areas(sides, area_quads, p.periodic)
+    polys = label_areas(sides, area_quads, p.periodic, len(topo.points))
     lap("labelling", 0.75)
 
     cut = dissect.greedy_rectangles

@@ -38,29 +38,36 @@ class Candidates:
     refused: int      # of those, refused (non-convex, or Q > q_max)
 
 
-def _angle(u, v):
-    cross = np.linalg.norm(np.cross(u, v), axis=1)
-    dot = np.einsum("ij,ij->i", u, v)
-    return np.arctan2(cross, dot)
+def _dot(u, v):
+    return u[:, 0] * v[:, 0] + u[:, 1] * v[:, 1] + u[:, 2] * v[:, 2]
+
+
+def _angle(u, v, nu, nv):
+    """Angle between rows of u and v given their norms (arccos is accurate
+    enough for a quality measure and far cheaper than atan2 of a cross)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = _dot(u, v) / (nu * nv)
+    return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
 def quad_quality(points, a, b, c, d, phi_min):
     """(Q, convex) for quads a-d-b-c with diagonal a-b (arrays of vertex ids)."""
     pa, pb, pc, pd = points[a], points[b], points[c], points[d]
-    ab = pb - pa
-    alpha_c = _angle(pa - pc, pb - pc)
-    alpha_d = _angle(pa - pd, pb - pd)
-    alpha_a = _angle(pc - pa, ab) + _angle(pd - pa, ab)
-    alpha_b = _angle(pc - pb, -ab) + _angle(pd - pb, -ab)
+    ab, ac, ad = pb - pa, pc - pa, pd - pa
+    bc, bd = pc - pb, pd - pb
+    lab, lac, lad = np.sqrt(_dot(ab, ab)), np.sqrt(_dot(ac, ac)), np.sqrt(_dot(ad, ad))
+    lbc, lbd = np.sqrt(_dot(bc, bc)), np.sqrt(_dot(bd, bd))
+    alpha_c = _angle(ac, bc, lac, lbc)
+    alpha_d = _angle(ad, bd, lad, lbd)
+    alpha_a = _angle(ac, ab, lac, lab) + _angle(ad, ab, lad, lab)
+    alpha_b = _angle(bc, -ab, lbc, lab) + _angle(bd, -ab, lbd, lab)
     half = math.pi / 2
     q = (np.abs(half - alpha_a) + np.abs(half - alpha_b) + np.abs(half - alpha_c) + np.abs(half - alpha_d)) / 4
-    # Dihedral angle: between the parts of (c - a) and (d - a) normal to ab.
-    e = ab / np.linalg.norm(ab, axis=1)[:, None]
-    uc = pc - pa
-    ud = pd - pa
-    uc = uc - np.einsum("ij,ij->i", uc, e)[:, None] * e
-    ud = ud - np.einsum("ij,ij->i", ud, e)[:, None] * e
-    phi = _angle(uc, ud)
+    # Dihedral angle: between the parts of ac and ad normal to ab.
+    e = ab / lab[:, None]
+    uc = ac - _dot(ac, e)[:, None] * e
+    ud = ad - _dot(ad, e)[:, None] * e
+    phi = _angle(uc, ud, np.sqrt(_dot(uc, uc)), np.sqrt(_dot(ud, ud)))
     q = np.where(phi < phi_min, 2 * math.pi, q)
     convex = (alpha_a < math.pi) & (alpha_b < math.pi)
     return q, convex
