@@ -301,6 +301,8 @@ def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):
             mesh_obj.ViewObject.Visibility = False
         if recompute:
             obj.recompute()
+            if not obj.isValid():      # an unexpected exception, already reported by FreeCAD
+                raise QuadPatchError(f"{mesh_obj.Label}: {obj.getStatusString()}")
             if obj.Status != "OK":
                 raise QuadPatchError(f"{mesh_obj.Label}: {obj.Status}")
     except Exception:

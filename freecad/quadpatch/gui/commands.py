@@ -55,11 +55,10 @@ class DecomposeCommand:
         try:
             for mesh in meshes:
                 _status(tr("QuadPatch", "QuadPatch: decomposing {} ...").format(mesh.Label))
-                line = f"make_patches(App.getDocument({doc.Name!r}).getObject({mesh.Name!r}))"
-                # Recorded in the macro as written; run here so that a bad
-                # mesh reaches us as its own exception, not a wrapped one.
-                FreeCADGui.doCommandSkip(line) if hasattr(FreeCADGui, "doCommandSkip") else None
-                made.append(feature.make_patches(mesh))
+                # doCommand records the line in macros and re-raises the
+                # line's own exception, so a bad mesh arrives as MeshError.
+                FreeCADGui.doCommand(f"make_patches(App.getDocument({doc.Name!r}).getObject({mesh.Name!r}))")
+                made.append(mesh.Label)
         except feature.MeshError as err:
             doc.abortTransaction()
             _status("")

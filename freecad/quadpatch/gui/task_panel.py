@@ -128,7 +128,7 @@ class QuadPatchTaskPanel:
         self.doc.abortTransaction()
         if feature.parameters(self.obj) != self.saved:   # nothing to abort when undo is off
             feature.set_parameters(self.obj, self.saved)
-        if self.obj.isTouched():
+        if "Touched" in self.obj.State:
             self.obj.recompute()
         self._close()
         return True

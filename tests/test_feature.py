@@ -1,0 +1,238 @@
+"""The QuadPatch document object without a GUI: create, recompute, edit, save/reopen, undo, errors.
+
+Most tests run the feature on stand-in layers (tests/gui_macros/standin.py) so
+that they test the feature, not the decomposition; the last ones run it on the
+real core and CAD layers.
+"""
+import json
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "gui_macros"))
+
+from freecad.quadpatch import fcenv  # noqa: E402
+
+try:
+    FreeCAD = fcenv.load_freecad()
+except fcenv.FreeCADNotFound:
+    pytest.skip("FreeCAD is not installed", allow_module_level=True)
+
+import Mesh  # noqa: E402
+import Part  # noqa: E402
+
+import standin  # noqa: E402
+from freecad.quadpatch import feature, make_patches  # noqa: E402
+from freecad.quadpatch.core import MeshError  # noqa: E402
+
+
+@pytest.fixture
+def layers(monkeypatch):
+    standin.CALLS.clear()
+    standin.install(monkeypatch)
+    return standin
+
+
+@pytest.fixture
+def doc():
+    d = FreeCAD.newDocument("QuadPatchTest")
+    d.UndoMode = 1
+    name = d.Name
+    yield d
+    if name in FreeCAD.listDocuments():
+        FreeCAD.closeDocument(name)
+
+
+def add_mesh(doc, nx=6, ny=4, name="Grid"):
+    v, t = standin.height_field(nx, ny)
+    obj = doc.addObject("Mesh::Feature", name)
+    obj.Mesh = standin.make_mesh(v, t)
+    return obj
+
+
+def topology(mesh_obj):
+    points, facets = mesh_obj.Mesh.Topology
+    return [tuple(p) for p in points], list(facets)
+
+
+def test_make_patches_builds_the_shape_and_results_from_the_mesh(layers, doc):
+    mesh = add_mesh(doc)
+    before = topology(mesh)
+    obj = make_patches(mesh)
+    assert obj.TypeId == "Part::FeaturePython" and feature.is_quadpatch(obj)
+    assert obj.Source is mesh
+    # 6x4 grid: two 5x2 patches, the last column of cells (8 triangles) left over.
+    assert (obj.Patches, obj.Quads, obj.LeftoverTriangles, obj.Faces) == (2, 20, 8, 10)
+    assert obj.Coverage == pytest.approx(100 * 40 / 48, abs=0.01)
+    assert obj.Status == "OK"
+    assert len(obj.Shape.Faces) == 10 and list(obj.FacePatch) == [0, 1] + [-1] * 8
+    assert topology(mesh) == before, "the source mesh must never be modified"
+    assert mesh.isValid() and "Touched" not in mesh.State
+
+
+def test_keywords_follow_the_core_and_properties_take_degrees(layers, doc):
+    obj = make_patches(add_mesh(doc), q_max=1.0, phi_min=2.5, method="improved", min_polygon_quads=3,
+                       periodic=False, degree=2, keep_triangles=False)
+    params = layers.CALLS[-1][2]
+    assert params.q_max == pytest.approx(1.0) and params.phi_min == pytest.approx(2.5)
+    assert (params.method, params.min_polygon_quads, params.periodic) == ("improved", 3, False)
+    assert feature.parameters(obj)["Qmax"] == pytest.approx(math.degrees(1.0))
+    assert obj.Degree == 2 and obj.Faces == 2  # no triangle faces kept
+    obj2 = make_patches(add_mesh(doc, name="Other"), Qmax=45.0)
+    assert layers.CALLS[-1][2].q_max == pytest.approx(math.pi / 4)
+    assert obj2.Qmax.Value == pytest.approx(45.0)
+
+
+def test_changing_a_parameter_and_recomputing_rebuilds(layers, doc):
+    obj = make_patches(add_mesh(doc))
+    calls = len(layers.CALLS)
+    obj.KeepTriangles = False
+    assert "Touched" in obj.State
+    doc.recompute()
+    assert len(layers.CALLS) == calls + 1
+    assert obj.Faces == 2 and len(obj.Shape.Faces) == 2 and list(obj.FacePatch) == [0, 1]
+    obj.Qmax = 30.0
+    doc.recompute()
+    assert layers.CALLS[-1][2].q_max == pytest.approx(math.radians(30.0))
+
+
+def test_a_refused_parameter_sets_status_not_an_exception(layers, doc):
+    obj = make_patches(add_mesh(doc))
+    obj.Degree = 9
+    doc.recompute()                       # must not raise
+    assert "degree" in obj.Status and obj.Status != "OK"
+    assert obj.Shape.isNull() and obj.Faces == 0 and list(obj.FacePatch) == []
+    obj.MinPolygonQuads = 0               # the core's own validation message
+    doc.recompute()
+    assert "min_polygon_quads" in obj.Status
+    obj.Degree, obj.MinPolygonQuads = 3, 2
+    doc.recompute()
+    assert obj.Status == "OK" and obj.Faces == 10
+
+
+def test_a_mesh_without_triangles_raises_and_leaves_the_document_as_it_was(layers, doc):
+    empty = doc.addObject("Mesh::Feature", "Empty")
+    empty.Mesh = Mesh.Mesh()
+    names = [o.Name for o in doc.Objects]
+    with pytest.raises(MeshError, match="no triangles"):
+        make_patches(empty)
+    assert [o.Name for o in doc.Objects] == names
+
+
+def test_bad_arguments_are_refused_with_a_clear_message(layers, doc):
+    box = doc.addObject("Part::Box", "Box")
+    with pytest.raises(MeshError, match="needs a Mesh object"):
+        make_patches(box)
+    with pytest.raises(MeshError, match="needs a Mesh object"):
+        make_patches(None)
+    mesh = add_mesh(doc)
+    names = [o.Name for o in doc.Objects]
+    with pytest.raises(MeshError, match="unknown QuadPatch parameter 'qmax'"):
+        make_patches(mesh, qmax=1.0)
+    assert [o.Name for o in doc.Objects] == names
+
+
+def test_unlinking_the_source_reports_it(layers, doc):
+    obj = make_patches(add_mesh(doc))
+    obj.Source = None
+    doc.recompute()
+    assert "no source mesh" in obj.Status and obj.Shape.isNull()
+
+
+def test_proxy_state_is_json_safe():
+    proxy = feature.QuadPatchFeature.__new__(feature.QuadPatchFeature)
+    state = proxy.dumps()
+    assert json.loads(json.dumps(state)) == state == proxy.__getstate__()
+    proxy.loads(state)
+    assert proxy.Type == feature.TYPE
+
+
+def test_save_and_reopen_keeps_parameters_results_and_recomputes(layers, doc, tmp_path):
+    mesh = add_mesh(doc)
+    obj = make_patches(mesh, q_max=1.1, degree=2)
+    path = str(tmp_path / "patches.FCStd")
+    doc.saveAs(path)
+    name, mesh_name = obj.Name, mesh.Name
+    FreeCAD.closeDocument(doc.Name)
+    reopened = FreeCAD.openDocument(path)
+    try:
+        again = reopened.getObject(name)
+        assert feature.is_quadpatch(again)
+        assert isinstance(again.Proxy, feature.QuadPatchFeature)
+        assert again.Source is reopened.getObject(mesh_name)
+        assert again.Qmax.Value == pytest.approx(math.degrees(1.1)) and again.Degree == 2
+        assert (again.Patches, again.Faces, again.Status) == (2, 10, "OK")
+        assert len(again.Shape.Faces) == 10
+        assert again.getEditorMode("Patches") == ["ReadOnly"]
+        assert set(again.getEditorMode("FacePatch")) == {"ReadOnly", "Hidden"}
+        again.KeepTriangles = False
+        reopened.recompute()
+        assert again.Faces == 2 and len(again.Shape.Faces) == 2
+    finally:
+        FreeCAD.closeDocument(reopened.Name)
+
+
+def test_creation_and_edits_undo_and_redo(layers, doc):
+    mesh = add_mesh(doc)
+    doc.recompute()
+    doc.openTransaction("Decompose")
+    obj = make_patches(mesh)
+    doc.commitTransaction()
+    name = obj.Name
+    doc.openTransaction("Edit")
+    obj.KeepTriangles = False
+    doc.recompute()
+    doc.commitTransaction()
+    assert obj.Faces == 2
+    doc.undo()
+    assert obj.KeepTriangles is True and obj.Faces == 10 and len(obj.Shape.Faces) == 10
+    doc.undo()
+    assert doc.getObject(name) is None
+    doc.redo()
+    assert doc.getObject(name) is not None and doc.getObject(name).Faces == 10
+    doc.redo()
+    assert doc.getObject(name).Faces == 2
+
+
+def test_preferences_give_the_defaults(layers, doc):
+    grp = FreeCAD.ParamGet(feature.PREFERENCES)
+    grp.SetFloat("Qmax", 60.0)
+    grp.SetInt("Method", 1)
+    grp.SetBool("KeepTriangles", False)
+    try:
+        obj = make_patches(add_mesh(doc))
+        assert obj.Qmax.Value == pytest.approx(60.0) and obj.Method == "improved" and obj.KeepTriangles is False
+        obj2 = make_patches(add_mesh(doc, name="Other"), keep_triangles=True)   # explicit beats preference
+        assert obj2.KeepTriangles is True
+    finally:
+        grp.RemFloat("Qmax")
+        grp.RemInt("Method")
+        grp.RemBool("KeepTriangles")
+    assert feature.preference_defaults()["Qmax"] == 90.0
+
+
+# --- the real layers --------------------------------------------------------
+
+def test_real_layers_on_a_height_field(doc):
+    pytest.importorskip("freecad.quadpatch.cad")
+    mesh = add_mesh(doc, nx=8, ny=6)
+    obj = make_patches(mesh)
+    assert obj.Status == "OK", obj.Status
+    assert obj.Patches >= 1 and obj.Faces == len(obj.Shape.Faces) == len(obj.FacePatch)
+    assert obj.Patches == len({k for k in obj.FacePatch if k >= 0})
+    assert obj.LeftoverTriangles == list(obj.FacePatch).count(-1)
+    # The B-spline surfaces pass through the mesh: the shape spans its bounding box.
+    bb = obj.Shape.BoundBox
+    assert (bb.XMin, bb.YMin, bb.XMax, bb.YMax) == pytest.approx((0, 0, 8, 6), abs=1e-6)
+
+
+def test_real_layers_keep_the_mesh_placement(doc):
+    pytest.importorskip("freecad.quadpatch.cad")
+    mesh = add_mesh(doc, nx=4, ny=4)
+    mesh.Placement = FreeCAD.Placement(FreeCAD.Vector(100, 0, 0), FreeCAD.Rotation())
+    obj = make_patches(mesh)
+    assert obj.Shape.BoundBox.XMin == pytest.approx(100, abs=1e-6)
