@@ -199,9 +199,9 @@ def cad_table(cad, route):
                    "speed-up", "size ratio"],
                   note="QP = freecad.quadpatch.cad.convert.run_convert; FC = FreeCAD's route, "
                        "run in the same session on the same file ('not run' where skipped: see --freecad-route).")
-    for name, (triangles, q) in cad.items():
+    for name, q in cad.items():
         f = route.get(name)
-        cells = [name, triangles]
+        cells = [name, q.get("triangles")]
         if "error" in q:
             cells += ["–"] * len(stages) + [q["error"]] + ["–"] * 5
         else:
@@ -284,7 +284,7 @@ def targets_table(results, cad, route):
         factor = slow[1]["improved"]["seconds"] / max(slow[1]["paper"]["seconds"], 1e-9)
         check("5", "improved at most 2× the paper method's time", f"worst {factor:.2f}× ({slow[0]})", factor <= 2)
 
-    for name, (triangles, q) in cad.items():
+    for name, q in cad.items():
         if "bunny" not in name.lower() or "error" in q:
             continue
         f = route.get(name)
@@ -327,8 +327,9 @@ def main(argv=None):
         for name, source in sources:
             if source["kind"] == "big":
                 continue        # far beyond FreeCAD's route; the core table has their numbers
-            cad[name] = (triangles_of.get(name), run_job({"kind": "cad", "name": name, "source": source,
-                                                          "method": methods(args)[-1]}, args.timeout))
+            cad[name] = run_job({"kind": "cad", "name": name, "source": source, "method": methods(args)[-1]},
+                                args.timeout)
+            cad[name].setdefault("triangles", triangles_of.get(name))
             if wants_freecad_route(args, name, triangles_of.get(name)):
                 route[name] = run_job({"kind": "freecad", "name": name, "source": source}, args.timeout)
 
