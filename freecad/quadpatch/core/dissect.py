@@ -25,15 +25,19 @@ Rect = Tuple[int, int, int, int]
 
 __all__ = ["greedy_rectangles", "min_rectangles", "PREFER"]
 
-# Below this many cells plain Python beats numpy's per-call overhead.
-_SMALL_CELLS = 24
+# Masks with at most this many grid cells (True or not) run in plain Python,
+# where numpy's per-call overhead would dominate (measured crossover ~500).
+_SMALL_AREA = 400
 
 PREFER = ("fewer-t", "short", None)
 
 
 def _as_mask(mask) -> np.ndarray:
-    """The mask as a read-only-use bool array, or ValueError saying what is wrong."""
-    m = np.asarray(mask)
+    """The mask as a bool array (never written to), or ValueError saying what is wrong."""
+    try:
+        m = np.asarray(mask)
+    except (ValueError, TypeError):
+        raise ValueError("mask must be a 2-D array of booleans, got a ragged or unreadable sequence") from None
     if m.ndim != 2:
         raise ValueError(f"mask must be a 2-D array of booleans, got {m.ndim} dimension(s)")
     if m.dtype != np.bool_:
@@ -158,35 +162,39 @@ def _greedy_large(m: np.ndarray) -> List[Rect]:
     return out
 
 
-def _greedy_small(rows: List[List[bool]], todo: int) -> List[Rect]:
+def _row_runs(row: List[bool], w: int) -> List[int]:
+    lens = [0] * (w + 1)
+    for c in range(w - 1, -1, -1):
+        if row[c]:
+            lens[c] = lens[c + 1] + 1
+    return lens
+
+
+def _greedy_small(rows: List[List[bool]]) -> List[Rect]:
     """The same greedy as a direct rescan, for masks too small for numpy to pay."""
     h, w = len(rows), len(rows[0])
     rows = [list(row) for row in rows]
+    run = [_row_runs(row, w) for row in rows]
+    todo = sum(map(sum, rows))
     out: List[Rect] = []
     while todo:
-        run = []
-        for row in rows:
-            lens = [0] * (w + 1)
-            for c in range(w - 1, -1, -1):
-                if row[c]:
-                    lens[c] = lens[c + 1] + 1
-            run.append(lens)
         best_area, best = 0, None
         for r in range(h):
             lens = run[r]
+            below = h - r
             for c in range(w):
                 width = lens[c]
-                if not width or width * (h - r) <= best_area:
-                    continue
+                if width * below <= best_area:
+                    continue  # cannot beat the best even as a full-height block
                 i = r
                 while True:
                     # strict '>' keeps the smallest (r0, c0) and, at equal
-                    # area, the wider rectangle that was seen first.
+                    # area, the wider rectangle, which is seen first.
                     area = width * (i - r + 1)
                     if area > best_area:
                         best_area, best = area, (r, c, i - r + 1, width)
                     i += 1
-                    if i == h or width * (h - r) <= best_area:
+                    if i == h or width * below <= best_area:
                         break
                     nxt = run[i][c]
                     if not nxt:
@@ -196,9 +204,40 @@ def _greedy_small(rows: List[List[bool]], todo: int) -> List[Rect]:
         r, c, bh, bw = best
         for i in range(r, r + bh):
             rows[i][c:c + bw] = [False] * bw
+            run[i] = _row_runs(rows[i], w)
         out.append(best)
         todo -= best_area
     return out
+
+
+def _prepared(mask):
+    """Validated mask as (rows as lists, 0, 0) when small, else cropped (array, top, left).
+
+    Cropping to the True cells' bounding box keeps a few quads in a big
+    frame on the fast path; None means there is no True cell.
+    """
+    m = _as_mask(mask)
+    if m.size <= _SMALL_AREA:
+        rows = m.tolist()
+        return (rows, 0, 0) if any(map(any, rows)) else None
+    rows_any = m.any(axis=1)
+    if not rows_any.any():
+        return None
+    cols_any = m.any(axis=0)
+    top = int(rows_any.argmax())
+    bottom = len(rows_any) - int(rows_any[::-1].argmax())
+    left = int(cols_any.argmax())
+    right = len(cols_any) - int(cols_any[::-1].argmax())
+    sub = m[top:bottom, left:right]
+    if sub.size <= _SMALL_AREA:
+        return sub.tolist(), top, left
+    return sub, top, left
+
+
+def _shifted(rects: List[Rect], top: int, left: int) -> List[Rect]:
+    if top or left:
+        return [(r + top, c + left, h, w) for r, c, h, w in rects]
+    return rects
 
 
 def greedy_rectangles(mask) -> List[Rect]:
@@ -211,52 +250,31 @@ def greedy_rectangles(mask) -> List[Rect]:
     largest first, that partition the True cells.  Raises ``ValueError`` for
     a mask that is not 2-D booleans (or 0/1).
     """
-    m = _as_mask(mask)
-    if not m.size:
+    prep = _prepared(mask)
+    if prep is None:
         return []
-    if m.size <= _SMALL_CELLS * 2:
-        rows = m.tolist()
-        todo = sum(map(sum, rows))
-        return _greedy_small(rows, todo) if todo else []
-    todo = int(np.count_nonzero(m))
-    if not todo:
-        return []
-    if todo <= _SMALL_CELLS:
-        r0, c0 = np.nonzero(m)
-        top, lft = int(r0.min()), int(c0.min())
-        sub = m[top:int(r0.max()) + 1, lft:int(c0.max()) + 1].tolist()
-        return [(r + top, c + lft, h, w) for r, c, h, w in _greedy_small(sub, todo)]
-    return _greedy_large(m)
+    m, top, left = prep
+    if isinstance(m, list):
+        return _shifted(_greedy_small(m), top, left)
+    return _shifted(_greedy_large(m), top, left)
 
 
 # ---------------------------------------------------------------- minimum
 
 
-def _max_independent_chords(hch: np.ndarray, vch: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Which chords to keep: a largest set with no two touching.
+def _independent_chords(nh: int, nv: int, adj: List[List[int]]) -> Tuple[List[bool], List[bool]]:
+    """Which chords to keep: a largest set of pairwise non-touching chords.
 
     A horizontal and a vertical chord conflict when they cross or share an
-    end (two chords of one direction never touch).  The conflict graph is
-    bipartite, so the largest conflict-free set is the complement of a
-    minimum vertex cover, built from a maximum matching (Konig).
-    hch rows: (line, first point, last point); vch likewise.
+    end (two chords of one direction never touch), so the conflict graph is
+    bipartite and the largest conflict-free set is the complement of a
+    minimum vertex cover, read off a maximum matching (Konig).  adj[a] lists
+    the vertical chords that horizontal chord a touches, ascending.
     """
-    nh, nv = len(hch), len(vch)
-    keep_h = np.ones(nh, dtype=bool)
-    keep_v = np.ones(nv, dtype=bool)
-    if not nh or not nv:
-        return keep_h, keep_v
-    hits = ((hch[:, 1, None] <= vch[None, :, 0]) & (vch[None, :, 0] <= hch[:, 2, None])
-            & (vch[None, :, 1] <= hch[:, 0, None]) & (hch[:, 0, None] <= vch[None, :, 2]))
-    hi, vi = np.nonzero(hits)
-    if not len(hi):
-        return keep_h, keep_v
-    adj: List[List[int]] = [[] for _ in range(nh)]
-    for a, b in zip(hi.tolist(), vi.tolist()):
-        adj[a].append(b)
     match_h = [-1] * nh
     match_v = [-1] * nv
-    # Greedy start, then augmenting paths (iterative DFS, no recursion limit).
+    # Greedy start, then one augmenting-path search per free vertex (Kuhn);
+    # iterative so deep paths cannot hit the recursion limit.
     for a in range(nh):
         for b in adj[a]:
             if match_v[b] < 0:
@@ -267,7 +285,7 @@ def _max_independent_chords(hch: np.ndarray, vch: np.ndarray) -> Tuple[np.ndarra
             continue
         visited = [False] * nv
         stack = [(root, 0)]
-        via: List[int] = []  # via[k]: the v vertex entered from stack[k]
+        via: List[int] = []  # via[k]: the vertical chord taken out of stack[k]
         while stack:
             a, pos = stack[-1]
             edges = adj[a]
@@ -281,32 +299,44 @@ def _max_independent_chords(hch: np.ndarray, vch: np.ndarray) -> Tuple[np.ndarra
             stack[-1] = (a, pos + 1)
             b = edges[pos]
             visited[b] = True
+            via.append(b)
             if match_v[b] < 0:
-                # Flip the path root -> ... -> a -> b.
-                via.append(b)
                 for (u, _), x in zip(stack, via):
                     match_h[u], match_v[x] = x, u
                 break
-            via.append(b)
             stack.append((match_v[b], 0))
-    # Konig: Z = reachable from free h vertices by alternating paths.
-    zh = [False] * nh
-    zv = [False] * nv
+    # Konig: Z = reachable from free horizontal chords by alternating paths;
+    # keep horizontal chords in Z and vertical chords outside it.
+    in_h = [False] * nh
+    in_v = [False] * nv
     todo = [a for a in range(nh) if match_h[a] < 0]
     for a in todo:
-        zh[a] = True
+        in_h[a] = True
     while todo:
         a = todo.pop()
         for b in adj[a]:
-            if not zv[b]:
-                zv[b] = True
+            if not in_v[b]:
+                in_v[b] = True
                 u = match_v[b]
-                if u >= 0 and not zh[u]:
-                    zh[u] = True
+                if u >= 0 and not in_h[u]:
+                    in_h[u] = True
                     todo.append(u)
-    keep_h = np.array(zh, dtype=bool)
-    keep_v = ~np.array(zv, dtype=bool)
-    return keep_h, keep_v
+    return in_h, [not x for x in in_v]
+
+
+def _max_independent_chords(hch: np.ndarray, vch: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """_independent_chords for chord arrays with rows (line, first point, last point)."""
+    nh, nv = len(hch), len(vch)
+    if not nh or not nv:
+        return np.ones(nh, dtype=bool), np.ones(nv, dtype=bool)
+    hits = ((hch[:, 1, None] <= vch[None, :, 0]) & (vch[None, :, 0] <= hch[:, 2, None])
+            & (vch[None, :, 1] <= hch[:, 0, None]) & (hch[:, 0, None] <= vch[None, :, 2]))
+    hi, vi = np.nonzero(hits)
+    adj: List[List[int]] = [[] for _ in range(nh)]
+    for a, b in zip(hi.tolist(), vi.tolist()):
+        adj[a].append(b)
+    keep_h, keep_v = _independent_chords(nh, nv, adj)
+    return np.array(keep_h, dtype=bool), np.array(keep_v, dtype=bool)
 
 
 def _chords(edges: np.ndarray, concave: np.ndarray) -> np.ndarray:
@@ -372,9 +402,17 @@ def min_rectangles(mask, prefer: Optional[str] = "fewer-t") -> List[Rect]:
     """
     if prefer not in PREFER:
         raise ValueError(f"prefer must be one of {PREFER}, got {prefer!r}")
-    m = _as_mask(mask)
-    if not m.any():
+    prep = _prepared(mask)
+    if prep is None:
         return []
+    m, top, left = prep
+    if isinstance(m, list):
+        return _shifted(_min_small(m, prefer), top, left)
+    return _shifted(_min_large(m, prefer), top, left)
+
+
+def _min_large(m: np.ndarray, prefer: Optional[str]) -> List[Rect]:
+    """min_rectangles for a validated, non-empty mask, vectorised where it pays."""
     h, w = m.shape
     pad = np.zeros((h + 2, w + 2), dtype=bool)
     pad[1:-1, 1:-1] = m
@@ -436,13 +474,7 @@ def min_rectangles(mask, prefer: Optional[str] = "fewer-t") -> List[Rect]:
             hit = seg.argmax() if reach else 0
             v_len = int(hit) + 1 if reach and seg[hit] else reach
             v_t = bool(reach and seg[v_len - 1] and full[i + v_len if mn else i - v_len, j])
-            if prefer is None:
-                vertical = True
-            elif prefer == "short":
-                vertical = v_len <= h_len
-            else:
-                vertical = (v_t, v_len) <= (h_t, h_len)
-            if vertical:
+            if _choose_vertical(prefer, h_len, h_t, v_len, v_t):
                 a, b = (i, i + v_len) if mn else (i - v_len, i)
                 vcut[a:b, j] = True
                 touched[a:b + 1, j] = True
@@ -451,3 +483,121 @@ def min_rectangles(mask, prefer: Optional[str] = "fewer-t") -> List[Rect]:
                 hcut[i, a:b] = True
                 touched[i, a:b + 1] = True
     return _rectangles_from_cuts(m, hcut, vcut)
+
+
+def _choose_vertical(prefer, h_len, h_t, v_len, v_t) -> bool:
+    """Direction of the one cut at an unresolved concave corner (see min_rectangles)."""
+    if prefer is None:
+        return True
+    if prefer == "short":
+        return v_len <= h_len
+    return (v_t, v_len) <= (h_t, h_len)
+
+
+def _min_small(rows: List[List[bool]], prefer: Optional[str]) -> List[Rect]:
+    """min_rectangles in plain Python, step for step the same as the numpy path.
+
+    Polygons of a few quads are by far the most common and numpy's per-call
+    cost would dominate them.
+    """
+    h, w = len(rows), len(rows[0])
+    blank = [False] * (w + 2)
+    pad = [blank] + [[False] + list(row) + [False] for row in rows] + [blank]
+    # count[i][j]: cells around grid point (i, j); cell (r, c) is pad[r+1][c+1].
+    count = [[pad[i][j] + pad[i][j + 1] + pad[i + 1][j] + pad[i + 1][j + 1] for j in range(w + 1)]
+             for i in range(h + 1)]
+    corners = []  # (i, j, dj, di): concave point, directions into the inside
+    for i in range(h + 1):
+        ci = count[i]
+        for j in range(w + 1):
+            if ci[j] == 3:
+                dj = 1 if not (pad[i][j] and pad[i + 1][j]) else -1
+                di = 1 if not (pad[i][j] and pad[i][j + 1]) else -1
+                corners.append((i, j, dj, di))
+    hcut = set()  # (i, c): edge on horizontal line i above cell (i, c)
+    vcut = set()  # (r, j): edge on vertical line j left of cell (r, j)
+    if corners:
+        # How far each concave point sees inside along its two directions.
+        reach = {}
+        hch, vch = [], []
+        for i, j, dj, di in corners:
+            k = j
+            while True:
+                e = k if dj > 0 else k - 1
+                if not (pad[i][e + 1] and pad[i + 1][e + 1]):
+                    break
+                k += dj
+                if count[i][k] != 4:
+                    break
+            k2 = i
+            while True:
+                e = k2 if di > 0 else k2 - 1
+                if not (pad[e + 1][j] and pad[e + 1][j + 1]):
+                    break
+                k2 += di
+                if count[k2][j] != 4:
+                    break
+            reach[i, j] = (abs(k - j), abs(k2 - i))
+            if dj > 0 and count[i][k] == 3:
+                hch.append((i, j, k))
+            if di > 0 and count[k2][j] == 3:
+                vch.append((j, i, k2))
+        vch.sort()
+        adj = [[b for b, (j, c, d) in enumerate(vch) if a0 <= j <= a1 and c <= i <= d]
+               for i, a0, a1 in hch]
+        keep_h, keep_v = _independent_chords(len(hch), len(vch), adj)
+        touched = set()
+        for (i, a, b), keep in zip(hch, keep_h):
+            if keep:
+                hcut.update((i, c) for c in range(a, b))
+                touched.update((i, c) for c in range(a, b + 1))
+        for (j, a, b), keep in zip(vch, keep_v):
+            if keep:
+                vcut.update((r, j) for r in range(a, b))
+                touched.update((r, j) for r in range(a, b + 1))
+        for i, j, dj, di in corners:
+            if (i, j) in touched:
+                continue
+            far_h, far_v = reach[i, j]
+            h_len = far_h
+            for k in range(1, far_h + 1):
+                if (i, j + k * dj) in touched:
+                    h_len = k
+                    break
+            end = j + h_len * dj
+            h_t = (i, end) in touched and count[i][end] == 4
+            v_len = far_v
+            for k in range(1, far_v + 1):
+                if (i + k * di, j) in touched:
+                    v_len = k
+                    break
+            end = i + v_len * di
+            v_t = (end, j) in touched and count[end][j] == 4
+            if _choose_vertical(prefer, h_len, h_t, v_len, v_t):
+                a = i if di > 0 else i - v_len
+                vcut.update((r, j) for r in range(a, a + v_len))
+                touched.update((r, j) for r in range(a, a + v_len + 1))
+            else:
+                a = j if dj > 0 else j - h_len
+                hcut.update((i, c) for c in range(a, a + h_len))
+                touched.update((i, c) for c in range(a, a + h_len + 1))
+    out = []
+    for r in range(h):
+        row = pad[r + 1]
+        above = pad[r]
+        for c in range(w):
+            if not row[c + 1]:
+                continue
+            if above[c + 1] and (r, c) not in hcut:
+                continue
+            if row[c] and (r, c) not in vcut:
+                continue
+            bw = 1
+            while row[c + bw + 1] and (r, c + bw) not in vcut:
+                bw += 1
+            bh = 1
+            while pad[r + bh + 1][c + 1] and (r + bh, c) not in hcut:
+                bh += 1
+            out.append((r, c, bh, bw))
+    out.sort(key=lambda x: (-x[2] * x[3], x[0], x[1]))
+    return out
