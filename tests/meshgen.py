@@ -92,15 +92,17 @@ def grid(m, n, diagonals="random", seed=0, height=None, spacing=(1.0, 1.0)):
 CURVED_KINDS = ("saddle", "paraboloid", "wave")
 
 
-def curved_grid(m, n, kind="saddle", bend=0.5, diagonals="random", seed=0):
-    """A unit-spaced :func:`grid` lifted onto a curved sheet.
+def curved_grid(m, n, kind="saddle", bend=0.3, diagonals="random", seed=0):
+    """A unit-spaced :func:`grid` lifted onto a curved sheet whose steepest slope is ``bend``.
 
-    With s, t in [-1, 1] across the sheet and L = max(m, n):
-    saddle z = bend*L/2*(s^2 - t^2), paraboloid z = bend*L/2*(s^2 + t^2),
-    wave z = bend*L/(2*pi)*sin(pi*s)*cos(pi*t).  ``bend`` is about the total
-    turning of the normal across the sheet in radians, so neighbouring quads
-    stay nearly coplanar (dihedral far above the paper's 5*pi/6) whatever the
-    resolution, and the sheet is still one patch.
+    With X, Y measured from the sheet's centre and L = max(m, n):
+    saddle z = bend/L*(X^2 - Y^2), paraboloid z = bend/L*(X^2 + Y^2),
+    wave z = bend*L/(2*pi)*sin(2*pi*X/L)*cos(2*pi*Y/L) (one wave across;
+    its slope reaches ``bend`` along the axes).  The sheet's curvature
+    shrinks as it gets finer, so every quad stays close to a rectangle
+    (corner angles within about atan(bend) of 90 degrees) and neighbours stay
+    nearly coplanar: with the default bend a correct decomposition is one
+    patch at any resolution.
     """
     if kind not in CURVED_KINDS:
         raise ValueError(f"kind must be one of {', '.join(CURVED_KINDS)}, got {kind!r}")
@@ -108,13 +110,14 @@ def curved_grid(m, n, kind="saddle", bend=0.5, diagonals="random", seed=0):
     size = float(max(m, n))
 
     def height(x, y):
-        s = 2.0 * x / n - 1.0
-        t = 2.0 * y / m - 1.0
+        X = x - n / 2.0
+        Y = y - m / 2.0
         if kind == "saddle":
-            return bend * size / 2 * (s * s - t * t)
+            return bend / size * (X * X - Y * Y)
         if kind == "paraboloid":
-            return bend * size / 2 * (s * s + t * t)
-        return bend * size / (2 * math.pi) * np.sin(math.pi * s) * np.cos(math.pi * t)
+            return bend / size * (X * X + Y * Y)
+        w = 2 * math.pi / size
+        return bend / w * np.sin(w * X) * np.cos(w * Y)
 
     return grid(m, n, diagonals=diagonals, seed=seed, height=height)
 
@@ -173,9 +176,9 @@ def sphere_uv(m, n, radius=1.0, diagonals="random", seed=0):
 
     Vertex 0 is the south pole, then n-1 rings of m vertices, then the north
     pole.  The 2*m*(n-2) quad halves come first (quad convention), then the m
-    south-fan and m north-fan triangles.  The poles have valence m, so a
-    correct decomposition leaves the fans over and covers the rest with
-    patches periodic around the axis.
+    south-fan and m north-fan triangles.  The fans around the two poles
+    (valence m) cannot continue the bands' grid, so unlike the torus a sphere
+    is never one patch.
     """
     _check_counts(m=m, n=n)
     if m < 3 or n < 2:
@@ -309,7 +312,7 @@ def shuffle(vertices, triangles, seed=0, flip=True, return_maps=False):
     return out
 
 
-def big_grid(n_triangles, diagonals="random", seed=0, bend=0.5):
+def big_grid(n_triangles, diagonals="random", seed=0, bend=0.3):
     """A gently waved unit-spaced sheet of about ``n_triangles`` triangles for scale tests.
 
     Picks m x n quads with 2*m*n == n_triangles and an aspect ratio of at most

@@ -154,11 +154,19 @@ def test_grid_height_and_spacing():
 
 
 @pytest.mark.parametrize("kind", g.CURVED_KINDS)
-def test_curved_grids_are_curved_but_smooth(kind):
-    v, t = g.curved_grid(20, 14, kind=kind, seed=2)
+@pytest.mark.parametrize("bend", [0.3, 1.0])
+def test_curved_grids_are_curved_but_nearly_rectangular(kind, bend):
+    v, t = g.curved_grid(20, 14, kind=kind, bend=bend, seed=2)
     assert check_surface(v, t) == 1
     assert np.ptp(v[:, 2]) > 1.0, "really curved"
+    edges = np.array(list(edge_use(t)))
+    d = v[edges[:, 0]] - v[edges[:, 1]]
+    axis = np.abs(d[:, :2]).sum(axis=1) == 1.0                  # the grid lines, not the diagonals
+    steepest = (np.abs(d[axis, 2]) / np.linalg.norm(d[axis, :2], axis=1)).max()
+    assert 0.8 * bend <= steepest <= bend, "bend is the steepest slope"
     first, second = check_quad_convention(t)
+    worst = max(max(abs(a - math.pi / 2) for a in interior_angles(v, q)) for q in quad_corners(first, second))
+    assert worst <= math.atan(bend), "quads stay close to rectangles"
     n1 = np.cross(v[first[:, 1]] - v[first[:, 0]], v[first[:, 2]] - v[first[:, 0]])
     n2 = np.cross(v[second[:, 1]] - v[second[:, 0]], v[second[:, 2]] - v[second[:, 0]])
     cos = np.einsum("ij,ij->i", n1, n2) / np.linalg.norm(n1, axis=1) / np.linalg.norm(n2, axis=1)
