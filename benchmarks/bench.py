@@ -6,7 +6,8 @@
                                          [--only NAME,...] [--repeat N] [--json OUT]
 
 Runs the core on every mesh file in DIR (default ../shared/meshes beside the
-repository) plus the generated 68 x 69 torus of the paper, each job in its
+repository) plus the generated 68 x 69 torus of the paper (also shuffled and
+with triangles flipped, which must change nothing), each job in its
 own process so that peak memory is per mesh.  Every decomposition is checked
 (true grids of input vertices, cells made of input triangle pairs, every
 triangle exactly once) before its numbers are shown.  ``--big`` adds
@@ -28,7 +29,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 
-from tables import Table, megabytes, percent, ratio, seconds  # noqa: E402
+from tables import Table, megabytes, percent, ratio, sci, seconds  # noqa: E402
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".amf", ".smf", ".bms", ".ast")
 TORUS = {"kind": "torus", "m": 68, "n": 69}
@@ -73,6 +74,8 @@ def mesh_sources(args):
     else:
         print(f"bench: no mesh folder at {folder}; running generated meshes only", file=sys.stderr)
     out.append(("torus 68x69", dict(TORUS)))
+    # Same torus, vertices and triangles reordered and half the triangles flipped: must give the same row.
+    out.append(("torus 68x69 shuffled", dict(TORUS, shuffle=1)))
     if args.big:
         for n in BIG:
             out.append((f"grid {n // 1_000_000}M", {"kind": "big", "triangles": n}))
@@ -154,7 +157,7 @@ def core_table(results, method):
                        "peak MB = resident memory of the process running the decomposition (mesh included).")
     for r in rows:
         if "error" in r:
-            table.add(r["name"], *(["–"] * (len(table.header) - 2)), r["error"])
+            table.add(r["name"], *(["–"] * (len(table.header) - 2)), short(r["error"]))
             continue
         table.add(r["name"], r["triangles"], r["patches"], r["patches_ge2"], r["patches_1x1"], percent(r["coverage"]),
                   r["leftover"], r["cad_faces"], shape_text(r["largest"]),
@@ -179,7 +182,7 @@ def comparison_table(results):
         cells = [name, p.get("triangles", i.get("triangles"))]
         for r in (p, i):
             if not r or "error" in r:
-                cells += [r.get("error", "–") if r else "–"] + ["–"] * 5
+                cells += [short(r.get("error", "–")) if r else "–"] + ["–"] * 5
             else:
                 cells += [r["patches"], r["patches_ge2"], percent(r["coverage"]), r["leftover"], r["cad_faces"],
                           seconds(r["seconds"])]
@@ -194,24 +197,27 @@ def cad_table(cad, route):
     stages = stage_names(cad.values())
     table = Table("End to end: QuadPatch STEP vs FreeCAD's own route (Mesh -> makeShapeFromMesh(0.05) -> exportStep)",
                   ["mesh", "triangles"] + [f"QP {s} s" for s in stages] +
-                  ["QP total s", "QP faces", "QP STEP MB", "closed", "valid", "QP peak MB",
+                  ["QP total s", "QP faces", "of which triangles", "shells", "free edges", "closed", "valid",
+                   "max gap", "QP STEP MB", "QP peak MB",
                    "FC read s", "FC shape s", "FC export s", "FC total s", "FC faces", "FC STEP MB", "FC peak MB",
-                   "speed-up", "size ratio"],
-                  note="QP = freecad.quadpatch.cad.convert.run_convert; FC = FreeCAD's route, "
-                       "run in the same session on the same file ('not run' where skipped: see --freecad-route).")
+                   "speed-up", "STEP size ratio"],
+                  note="QP = freecad.quadpatch.cad.convert.run_convert (QP total = wall time of the call); "
+                       "FC = FreeCAD's route, run in the same session on the same file "
+                       "('not run' where skipped: see --freecad-route).")
     for name, q in cad.items():
         f = route.get(name)
         cells = [name, q.get("triangles")]
         if "error" in q:
-            cells += ["–"] * len(stages) + [q["error"]] + ["–"] * 5
+            cells += ["–"] * len(stages) + [short(q["error"])] + ["–"] * 9
         else:
             cells += [seconds(q["stages"].get(s)) for s in stages]
-            cells += [seconds(q["seconds"]), q.get("faces"), mb(q.get("step_bytes")), q.get("closed"),
-                      q.get("valid"), megabytes(q.get("peak_mb"))]
+            cells += [seconds(q["seconds"]), q.get("faces"), q.get("triangle_faces"), q.get("shells"),
+                      q.get("free_edges"), q.get("closed"), q.get("valid"), sci(q.get("max_gap")),
+                      mb(q.get("step_bytes")), megabytes(q.get("peak_mb"))]
         if f is None:
             cells += ["not run"] + ["–"] * 6
         elif "error" in f:
-            cells += [f["error"]] + ["–"] * 6
+            cells += [short(f["error"])] + ["–"] * 6
         else:
             st = f["stages"]
             cells += [seconds(st["read"]), seconds(st["makeShapeFromMesh"]), seconds(st["exportStep"]),
@@ -221,6 +227,11 @@ def cad_table(cad, route):
                   ratio(q.get("step_bytes"), f["step_bytes"], 3) if both else "–"]
         table.add(*cells)
     return table
+
+
+def short(error, width=70):
+    """An error fits in a cell; the full text is in the --json file and on stderr."""
+    return error if len(error) <= width else error[: width - 1] + "…"
 
 
 def mb(nbytes):
@@ -325,8 +336,8 @@ def main(argv=None):
     cad, route = {}, {}
     if args.cad:
         for name, source in sources:
-            if source["kind"] == "big":
-                continue        # far beyond FreeCAD's route; the core table has their numbers
+            if source["kind"] == "big" or source.get("shuffle") is not None:
+                continue        # big: far beyond FreeCAD's route; shuffled: the same surface again
             cad[name] = run_job({"kind": "cad", "name": name, "source": source, "method": methods(args)[-1]},
                                 args.timeout)
             cad[name].setdefault("triangles", triangles_of.get(name))

@@ -73,3 +73,7 @@ def ratio(a, b, digits=1):
     if a is None or b in (None, 0):
         return "–"
     return f"{a / b:.{digits}f}×"
+
+
+def sci(value):
+    return "–" if value is None else f"{float(value):.1e}"

@@ -75,7 +75,10 @@ def load_mesh(source):
         from freecad.quadpatch.meshio import read_mesh  # other formats need FreeCAD's reader
         return read_mesh(path)
     if kind == "torus":
-        return meshgen.torus(source["m"], source["n"], diagonals=source.get("diagonals", "random"))
+        v, t = meshgen.torus(source["m"], source["n"], diagonals=source.get("diagonals", "random"))
+        if source.get("shuffle") is not None:
+            v, t = meshgen.shuffle(v, t, seed=source["shuffle"])
+        return v, t
     if kind == "big":
         return meshgen.big_grid(source["triangles"])
     raise ValueError(f"unknown mesh source {kind!r}")
@@ -260,53 +263,32 @@ def run_freecad_route(job):
 def run_cad(job):
     """QuadPatch end to end through freecad.quadpatch.cad.convert.run_convert."""
     from freecad.quadpatch.cad import convert
+    from freecad.quadpatch.core import Params
     with tempfile.TemporaryDirectory(prefix="qp-bench-") as folder:
         path = mesh_file(job["source"], folder)
         out = os.path.join(folder, "quadpatch.step")
         reset_peak()
         t0 = time.perf_counter()
-        report = call_run_convert(convert.run_convert, path, out, job)
+        report = convert.run_convert(path, out, params=Params(method=job["method"]))
         wall = time.perf_counter() - t0
         report = dict(report or {})
         row = {
             "seconds": wall,
             "step_bytes": os.path.getsize(out) if os.path.exists(out) else None,
             "peak_mb": peak_mb(),
-            "report": json.loads(json.dumps(report, default=str)),
+            "report": {k: v for k, v in report.items() if isinstance(v, (bool, int, float, str, type(None)))},
         }
         row.update(cad_fields(report))
         return row
 
 
-def call_run_convert(run_convert, path, out, job):
-    import inspect
-    params = inspect.signature(run_convert).parameters
-    kwargs = {}
-    for name in ("method",):
-        if name in params and job.get(name):
-            kwargs[name] = job[name]
-    return run_convert(path, out, **kwargs)
-
-
 def cad_fields(report):
-    """The few numbers the CAD table shows, wherever the report keeps them."""
-    def find(*names):
-        stack = [report]
-        while stack:
-            d = stack.pop(0)
-            for n in names:
-                if n in d:
-                    return d[n]
-            stack.extend(x for x in d.values() if isinstance(x, dict))
-        return None
-    stages = find("seconds", "stage_seconds", "timings")
-    return {
-        "faces": find("faces", "face_count"),
-        "closed": find("closed", "is_closed"),
-        "valid": find("valid", "is_valid"),
-        "free_edges": find("free_edges"),
-        "stages": {k: float(v) for k, v in stages.items()} if isinstance(stages, dict) else {},
-    }
+    """The numbers the CAD table shows, as run_convert's report names them."""
+    stages = report.get("seconds")
+    row = {k: report.get(k) for k in ("faces", "patches", "triangle_faces", "shells", "free_edges", "closed",
+                                      "valid", "max_vertex_distance", "max_gap")}
+    row["stages"] = {k: float(v) for k, v in stages.items()} if isinstance(stages, dict) else {}
+    return row
 
 
 JOBS = {"core": run_core, "freecad": run_freecad_route, "cad": run_cad}
