@@ -9,6 +9,7 @@ import numpy as np
 
 from . import dissect
 from .areas import grow_areas
+from .direct import direct_patches
 from .labelling import label_areas, quad_sides
 from .model import Decomposition, MeshError, Params
 from .patches import polygon_patches
@@ -63,6 +64,17 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
     cand = candidate_quads(topo, p.q_max, p.phi_min)
     lap("quality", 0.25)
 
+    if p.method == "improved":
+        patches = direct_patches(topo, cand)
+        lap("patches", 1.0)
+        extra = {}
+    else:
+        patches, extra = _paper_patches(topo, cand, p, lap)
+    return _result(v, t, p, topo, cand, patches, extra, seconds)
+
+
+def _paper_patches(topo, cand, p, lap):
+    """The paper's pipeline: areas -> rectilinear polygons -> greedy rectangles."""
     areas = grow_areas(cand, topo.nbr)
     quad_rank = areas.quads
     quad_t = cand.t[quad_rank]
@@ -93,10 +105,20 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
         if len(poly.cells) > 1:
             ones_from_larger += sum(1 for q in got if q.quads == 1)
         patches.extend(got)
+    lap("patches", 1.0)
+    extra = {
+        "quads_formed": int(nquads),
+        "areas": int(len(areas.area_start) - 1),
+        "rectilinear_polygons": int(len(polys)),
+        "polygons_kept": int(kept_polys),
+        "patches_1x1": int(ones_from_larger),
+    }
+    return patches, extra
+
+
+def _result(v, t, p, topo, cand, patches, extra, seconds):
     # Largest first, then by first covered triangle: a stable, documented order.
     patches.sort(key=lambda q: (-q.quads, int(q.triangles.min())))
-    lap("patches", 1.0)
-
     m = len(t)
     covered = np.zeros(m, dtype=bool)
     for q in patches:
@@ -111,19 +133,17 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
         "degenerate_triangles": int(len(degenerate)),
         "candidate_pairs": int(cand.considered),
         "candidate_quads": int(len(cand.q)),
-        "quads_formed": int(nquads),
-        "areas": int(len(areas.area_start) - 1),
-        "rectilinear_polygons": int(len(polys)),
-        "polygons_kept": int(kept_polys),
+        "quads_formed": int(sum(q.quads for q in patches)),
         "patches": int(len(patches)),
         "patches_ge2_quads": int(sum(1 for q in patches if q.quads >= 2)),
-        "patches_1x1": int(ones_from_larger),
+        "patches_1x1": int(sum(1 for q in patches if q.quads == 1)),
         "periodic_patches": int(sum(1 for q in patches if any(q.periodic))),
         "covered_triangles": ncov,
         "leftover_triangles": int(len(leftover)),
         "coverage": ncov / m,
         "largest_patch": [int(x) for x in max((q.shape for q in patches), key=lambda s: s[0] * s[1], default=(0, 0))],
         "cad_faces": int(len(patches) + len(leftover) - len(degenerate)),
+        **extra,
         "seconds": seconds,
         "seconds_total": round(sum(seconds.values()), 6),
     }

@@ -1,0 +1,222 @@
+"""Direct decomposition: rectangles grown on the triangle mesh itself.
+
+The paper fixes the triangle pairing first (areas) and only then looks for
+grids in the quad mesh it happened to make; every irregular quad vertex the
+pairing created splits a polygon.  Here (the paper's own "future work") a
+patch starts from the best free quad and grows one whole row or column at a
+time, and the pairing of each new row is *chosen* for the grid: for every
+edge of the side being extended, the triangle across it can pair with either
+of its two other neighbours, and a two-state dynamic programme along the side
+picks the consistent choice of least total Q.  Rows that would reuse a vertex
+of the patch, use a taken triangle, or contain a quad with Q > q_max are
+refused; a row whose far side is the patch's opposite side closes the patch
+into a tube (or, both ways, a torus).
+"""
+from __future__ import annotations
+
+import math
+from typing import List, Optional, Tuple
+
+import numpy as np
+
+from .model import Patch
+from .quality import Candidates
+from .topology import Topology
+
+INF = math.inf
+
+
+class Grower:
+    def __init__(self, topo: Topology, cand: Candidates):
+        m = len(topo.tri)
+        self.T = topo.tri.tolist()
+        self.NB = topo.nbr.tolist()
+        qual = np.full((m, 3), INF)
+        qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
+        qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
+        self.Q = qual.tolist()
+        self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
+        # vertex -> triangles around it (CSR), for finding the triangle on an edge.
+        flat = topo.tri.reshape(-1)
+        order = np.argsort(flat, kind="stable")
+        self.VS = np.searchsorted(flat[order], np.arange(len(topo.points) + 1)).tolist()
+        self.VT = (order // 3).tolist()
+
+    # ------------------------------------------------------------------ rows
+    def _outer(self, u, v, inside):
+        """(triangle, local edge) of the free triangle on edge u-v outside the patch."""
+        T, VS, VT, used = self.T, self.VS, self.VT, self.used
+        for i in range(VS[u], VS[u + 1]):
+            t = VT[i]
+            if used[t] or t in inside:
+                continue
+            tv = T[t]
+            if v in tv:
+                iu = tv.index(u)
+                iv = tv.index(v)
+                k = iu if (iu + 1) % 3 == iv else iv
+                # Only manifold edges: the triangle across must be the patch's.
+                if self.NB[t][k] < 0:
+                    return None
+                return t, k
+        return None
+
+    def extend(self, side: List[int], cells_in: set, closed: bool):
+        """Best new row across side (vertex list), or None.
+
+        Returns (w, pairs, q): new vertex list (same length), the triangle pair
+        of each new cell, and the total Q.
+        """
+        T, NB, Q, used = self.T, self.NB, self.Q, self.used
+        k = len(side) - 1
+        opts = []   # per cell: list of (w_left, w_right, t, t2, q)
+        for i in range(k):
+            u, v = side[i], side[i + 1]
+            hit = self._outer(u, v, cells_in)
+            if hit is None:
+                return None
+            t, e = hit
+            tv = T[t]
+            x = tv[(e + 2) % 3]
+            here = []
+            # Edge e of t is u-v (some direction); the other two edges are x-u and v-x.
+            for e2 in ((e + 1) % 3, (e + 2) % 3):
+                q = Q[t][e2]
+                if q == INF:
+                    continue
+                t2 = NB[t][e2]
+                if t2 < 0 or used[t2] or t2 in cells_in:
+                    continue
+                a, b = tv[e2], tv[(e2 + 1) % 3]
+                y = [p for p in T[t2] if p != a and p != b][0]
+                if u in (a, b):       # t2 hangs on edge x-u: cell is u, v, x, y
+                    here.append((y, x, t, t2, q))
+                else:                 # t2 hangs on edge v-x: cell is u, v, y, x
+                    here.append((x, y, t, t2, q))
+            if not here:
+                return None
+            opts.append(here)
+        # Two-state DP along the side: consecutive cells must agree on the
+        # vertex between them.
+        best = [(o[4], None) for o in opts[0]]
+        back = [best]
+        for i in range(1, k):
+            cur = []
+            for o in opts[i]:
+                b = None
+                for s, prev in enumerate(opts[i - 1]):
+                    if back[-1][s][0] < INF and prev[1] == o[0] and prev[3] != o[2] and prev[2] != o[3] \
+                            and prev[3] != o[3]:
+                        c = back[-1][s][0] + o[4]
+                        if b is None or c < b[0]:
+                            b = (c, s)
+                cur.append(b if b is not None else (INF, None))
+            back.append(cur)
+        end = min(range(len(back[-1])), key=lambda s: back[-1][s][0])
+        total = back[-1][end][0]
+        if total == INF:
+            return None
+        path = [end]
+        for i in range(k - 1, 0, -1):
+            path.append(back[i][path[-1]][1])
+        path.reverse()
+        chosen = [opts[i][s] for i, s in enumerate(path)]
+        w = [chosen[0][0]] + [c[1] for c in chosen]
+        pairs = [(c[2], c[3]) for c in chosen]
+        if closed and w[0] != w[-1]:
+            return None
+        tris = [t for p in pairs for t in p]
+        if len(set(tris)) != len(tris):
+            return None
+        return w, pairs, total
+
+    # ------------------------------------------------------------------ patches
+    def grow(self, t0: int, t1: int, corners) -> Tuple[List[List[int]], List[List[Tuple[int, int]]], Tuple[bool, bool]]:
+        """Grow a patch from the quad (t0, t1) with corners a, d, b, c."""
+        a, d, b, c = corners
+        grid = [[a, d], [c, b]]
+        cells = [[(t0, t1)]]
+        inside = {t0, t1}
+        verts = {a, b, c, d}
+        periodic = [False, False]
+        blocked = [False, False, False, False]    # top, right, bottom, left
+        side = 0
+        fails = 0
+        while fails < 4:
+            if blocked[side]:
+                side = (side + 1) % 4
+                fails += 1
+                continue
+            if side in (0, 2):
+                line = grid[0] if side == 0 else grid[-1]
+                closed = periodic[1]
+                opposite = grid[-1] if side == 0 else grid[0]
+            else:
+                col = 0 if side == 3 else len(grid[0]) - 1
+                line = [row[col] for row in grid]
+                closed = periodic[0]
+                ocol = len(grid[0]) - 1 if side == 3 else 0
+                opposite = [row[ocol] for row in grid]
+            got = self.extend(line, inside, closed)
+            ok = False
+            if got is not None:
+                w, pairs, _ = got
+                core = w[:-1] if closed else w
+                wraps = w == opposite and len(line) >= 2 and \
+                    (len(grid) if side in (0, 2) else len(grid[0])) >= 3
+                fresh = len(set(core)) == len(core) and not (set(core) & verts)
+                if wraps or fresh:
+                    ok = True
+                    for p in pairs:
+                        inside.update(p)
+                    if side == 0:
+                        grid.insert(0, w)
+                        cells.insert(0, pairs)
+                    elif side == 2:
+                        grid.append(w)
+                        cells.append(pairs)
+                    elif side == 3:
+                        for row, x in zip(grid, w):
+                            row.insert(0, x)
+                        for row, p in zip(cells, pairs):
+                            row.insert(0, p)
+                    else:
+                        for row, x in zip(grid, w):
+                            row.append(x)
+                        for row, p in zip(cells, pairs):
+                            row.append(p)
+                    if wraps:
+                        axis = 0 if side in (0, 2) else 1
+                        periodic[axis] = True
+                        blocked[side] = True
+                        blocked[(side + 2) % 4] = True
+                    else:
+                        verts.update(core)
+            if ok:
+                fails = 0
+            else:
+                blocked[side] = True
+                fails += 1
+            side = (side + 1) % 4
+        for t in inside:
+            self.used[t] = 1
+        return grid, cells, (periodic[0], periodic[1])
+
+
+def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
+    g = Grower(topo, cand)
+    used = g.used
+    T0 = cand.t[:, 0].tolist()
+    T1 = cand.t[:, 1].tolist()
+    corners = cand.corners.tolist()
+    rep = topo.rep
+    patches = []
+    for r in range(len(T0)):
+        a, b = T0[r], T1[r]
+        if used[a] or used[b]:
+            continue
+        grid, cells, periodic = g.grow(a, b, corners[r])
+        gi = rep[np.array(grid, dtype=np.int64)]
+        tris = np.array(cells, dtype=np.int64).reshape(-1)
+        patches.append(Patch(grid=gi, triangles=tris, periodic=periodic))
+    return patches
