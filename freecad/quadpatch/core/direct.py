@@ -15,6 +15,7 @@ into a tube (or, both ways, a torus).
 from __future__ import annotations
 
 import math
+from heapq import heappop, heappush
 from typing import List, Optional, Tuple
 
 import numpy as np
@@ -24,9 +25,13 @@ from .quality import Candidates
 from .topology import Topology
 
 INF = math.inf
+FRONTIER = False
+LOOKAHEAD = 1
 
 
 class Grower:
+    mode = 'q'
+
     def __init__(self, topo: Topology, cand: Candidates):
         m = len(topo.tri)
         self.T = topo.tri.tolist()
@@ -131,92 +136,181 @@ class Grower:
         return w, pairs, total
 
     # ------------------------------------------------------------------ patches
-    def grow(self, t0: int, t1: int, corners) -> Tuple[List[List[int]], List[List[Tuple[int, int]]], Tuple[bool, bool]]:
-        """Grow a patch from the quad (t0, t1) with corners a, d, b, c."""
+    def seed(self, t0: int, t1: int, corners) -> "Growing":
         a, d, b, c = corners
-        grid = [[a, d], [c, b]]
-        cells = [[(t0, t1)]]
-        inside = {t0, t1}
-        verts = {a, b, c, d}
-        periodic = [False, False]
-        blocked = [False, False, False, False]    # top, right, bottom, left
-        side = 0
-        fails = 0
-        while fails < 4:
-            if blocked[side]:
-                side = (side + 1) % 4
-                fails += 1
-                continue
-            if side in (0, 2):
-                line = grid[0] if side == 0 else grid[-1]
-                closed = periodic[1]
-                opposite = grid[-1] if side == 0 else grid[0]
-            else:
-                col = 0 if side == 3 else len(grid[0]) - 1
-                line = [row[col] for row in grid]
-                closed = periodic[0]
-                ocol = len(grid[0]) - 1 if side == 3 else 0
-                opposite = [row[ocol] for row in grid]
-            got = self.extend(line, inside, closed)
-            ok = False
-            if got is not None:
-                w, pairs, _ = got
+        return Growing([[a, d], [c, b]], [[(t0, t1)]], [False, False])
+
+    def grow(self, p: "Growing") -> "Growing":
+        """Extend p row by row, round the four sides, until every side is blocked."""
+        grid, cells, periodic = p.grid, p.cells, p.periodic
+        inside = {t for row in cells for pair in row for t in pair}
+        verts = {x for row in grid for x in row}
+        for t in inside:
+            self.used[t] = 0
+        blocked = [periodic[0], periodic[1], periodic[0], periodic[1]]    # top, right, bottom, left
+        while True:
+            best = None
+            for side in range(4):
+                if blocked[side]:
+                    continue
+                if side in (0, 2):
+                    line = grid[0] if side == 0 else grid[-1]
+                    closed = periodic[1]
+                    opposite = grid[-1] if side == 0 else grid[0]
+                else:
+                    col = 0 if side == 3 else len(grid[0]) - 1
+                    line = [row[col] for row in grid]
+                    closed = periodic[0]
+                    ocol = len(grid[0]) - 1 if side == 3 else 0
+                    opposite = [row[ocol] for row in grid]
+                got = self.extend(line, inside, closed)
+                if got is None:
+                    blocked[side] = True
+                    continue
+                w, pairs, total = got
                 core = w[:-1] if closed else w
-                wraps = w == opposite and len(line) >= 2 and \
-                    (len(grid) if side in (0, 2) else len(grid[0])) >= 3
+                wraps = w == opposite and (len(grid) if side in (0, 2) else len(grid[0])) >= 3
                 fresh = len(set(core)) == len(core) and not (set(core) & verts)
-                if wraps or fresh:
-                    ok = True
-                    for p in pairs:
-                        inside.update(p)
-                    if side == 0:
-                        grid.insert(0, w)
-                        cells.insert(0, pairs)
-                    elif side == 2:
-                        grid.append(w)
-                        cells.append(pairs)
-                    elif side == 3:
-                        for row, x in zip(grid, w):
-                            row.insert(0, x)
-                        for row, p in zip(cells, pairs):
-                            row.insert(0, p)
-                    else:
-                        for row, x in zip(grid, w):
-                            row.append(x)
-                        for row, p in zip(cells, pairs):
-                            row.append(p)
-                    if wraps:
-                        axis = 0 if side in (0, 2) else 1
-                        periodic[axis] = True
-                        blocked[side] = True
-                        blocked[(side + 2) % 4] = True
-                    else:
-                        verts.update(core)
-            if ok:
-                fails = 0
+                if not (wraps or fresh):
+                    blocked[side] = True
+                    continue
+                score = total / len(pairs) if self.mode == "q" else (-len(pairs) if self.mode == "long" else len(pairs))
+                if best is None or score < best[0]:
+                    best = (score, side, w, pairs, wraps, core)
+            if best is None:
+                break
+            _, side, w, pairs, wraps, core = best
+            for pr in pairs:
+                inside.update(pr)
+            if side == 0:
+                grid.insert(0, w)
+                cells.insert(0, pairs)
+            elif side == 2:
+                grid.append(w)
+                cells.append(pairs)
+            elif side == 3:
+                for row, x in zip(grid, w):
+                    row.insert(0, x)
+                for row, pr in zip(cells, pairs):
+                    row.insert(0, pr)
             else:
+                for row, x in zip(grid, w):
+                    row.append(x)
+                for row, pr in zip(cells, pairs):
+                    row.append(pr)
+            if wraps:
+                axis = 0 if side in (0, 2) else 1
+                periodic[axis] = True
                 blocked[side] = True
-                fails += 1
-            side = (side + 1) % 4
+                blocked[(side + 2) % 4] = True
+            else:
+                verts.update(core)
         for t in inside:
             self.used[t] = 1
-        return grid, cells, (periodic[0], periodic[1])
+        return p
+
+    def release(self, p: "Growing"):
+        for row in p.cells:
+            for a, b in row:
+                self.used[a] = 0
+                self.used[b] = 0
 
 
-def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
-    g = Grower(topo, cand)
+class Growing:
+    """A patch under construction: vertex rows, triangle pairs per cell."""
+
+    __slots__ = ("grid", "cells", "periodic")
+
+    def __init__(self, grid, cells, periodic):
+        self.grid = grid
+        self.cells = cells
+        self.periodic = periodic
+
+    @property
+    def quads(self):
+        return len(self.cells) * len(self.cells[0])
+
+
+def _seed_all(g: Grower, T0, T1, corners, out: list, tri_cands=None):
+    """Seed patches best quad first; with tri_cands, prefer the best quad
+    touching patches already made (so neighbours line up)."""
     used = g.used
+    if tri_cands is None:
+        r = 0
+        n = len(T0)
+        while True:
+            trial = []
+            k = r
+            while k < n and len(trial) < LOOKAHEAD:
+                a, b = T0[k], T1[k]
+                if not used[a] and not used[b]:
+                    trial.append(k)
+                k += 1
+            if not trial:
+                return
+            r = trial[0]
+            best = None
+            for c in trial:
+                p = g.grow(g.seed(T0[c], T1[c], corners[c]))
+                g.release(p)
+                if best is None or p.quads > best[0]:
+                    best = (p.quads, c)
+            c = best[1]
+            out.append(g.grow(g.seed(T0[c], T1[c], corners[c])))
+        return
+    S, FR = tri_cands
+    NB = g.NB
+    heap = []
+    r = 0
+    n = len(T0)
+    while True:
+        pick = None
+        while heap:
+            c = heappop(heap)
+            if not used[T0[c]] and not used[T1[c]]:
+                pick = c
+                break
+        if pick is None:
+            while r < n and (used[T0[r]] or used[T1[r]]):
+                r += 1
+            if r == n:
+                return
+            pick = r
+        p = g.grow(g.seed(T0[pick], T1[pick], corners[pick]))
+        out.append(p)
+        for row in p.cells:
+            for pair in row:
+                for t in pair:
+                    for nb in NB[t]:
+                        if nb >= 0 and not used[nb]:
+                            for i in range(S[nb], S[nb + 1]):
+                                heappush(heap, FR[i])
+
+
+def direct_patches(topo: Topology, cand: Candidates, rounds: int = 2, small: int = 3) -> List[Patch]:
+    """Grow patches from every free quad, best first; then dissolve the small
+    ones, let the others grow into what they freed, and seed again."""
+    g = Grower(topo, cand)
     T0 = cand.t[:, 0].tolist()
     T1 = cand.t[:, 1].tolist()
     corners = cand.corners.tolist()
+    found: list = []
+    from .areas import triangle_candidates
+    start, fr, _ = triangle_candidates(cand, len(topo.tri))
+    tc = (start.tolist(), fr.tolist()) if FRONTIER else None
+    _seed_all(g, T0, T1, corners, found, tc)
+    for _ in range(rounds):
+        keep = [p for p in found if p.quads >= small]
+        for p in found:
+            if p.quads < small:
+                g.release(p)
+        keep.sort(key=lambda p: -p.quads)
+        found = [g.grow(p) for p in keep]
+        _seed_all(g, T0, T1, corners, found, tc)
     rep = topo.rep
     patches = []
-    for r in range(len(T0)):
-        a, b = T0[r], T1[r]
-        if used[a] or used[b]:
-            continue
-        grid, cells, periodic = g.grow(a, b, corners[r])
-        gi = rep[np.array(grid, dtype=np.int64)]
-        tris = np.array(cells, dtype=np.int64).reshape(-1)
-        patches.append(Patch(grid=gi, triangles=tris, periodic=periodic))
+    for p in found:
+        gi = rep[np.array(p.grid, dtype=np.int64)]
+        tris = np.array(p.cells, dtype=np.int64).reshape(-1)
+        patches.append(Patch(grid=gi, triangles=tris, periodic=(p.periodic[0], p.periodic[1])))
     return patches

@@ -25,9 +25,11 @@ Rect = Tuple[int, int, int, int]
 
 __all__ = ["greedy_rectangles", "min_rectangles", "PREFER"]
 
-# Masks with at most this many grid cells (True or not) run in plain Python,
-# where numpy's per-call overhead would dominate (measured crossover ~500).
-_SMALL_AREA = 400
+# Masks whose bounding box of True cells has at most this many cells run in
+# plain Python, where numpy's per-call overhead would dominate (crossovers
+# measured on the polygons of the five sample meshes and on random blobs).
+_SMALL_GREEDY = 2000
+_SMALL_MIN = 400
 
 PREFER = ("fewer-t", "short", None)
 
@@ -114,52 +116,82 @@ def _maximal_rectangles(m: np.ndarray) -> np.ndarray:
     return np.concatenate(found)
 
 
-def _greedy_large(m: np.ndarray) -> List[Rect]:
+def _largest_first(seeds: List[Rect], h: int, w: int, todo: int,
+                   owner: Optional[np.ndarray] = None) -> List[Rect]:
     """Largest-first by a lazy best-first search over candidate rectangles.
 
-    Heap entries are rectangles of the original mask ordered by the greedy's
-    key (-area, r0, c0, -w).  Invariant: every rectangle still free lies in
-    some entry, and an entry's key is never worse than any free rectangle it
-    contains.  So the first popped entry that is itself free is exactly what
-    a full rescan would pick.  An entry hit by a taken rectangle Q is
-    replaced by its parts above, below, left and right of Q, which together
-    contain every free rectangle it contained.
+    seeds: every maximal rectangle of the mask.  Heap entries are rectangles
+    of the mask ordered by the greedy's key (-area, r0, c0, -w).  Invariant:
+    every rectangle still free lies in some entry, and an entry's key is
+    never worse than that of a free rectangle inside it.  So the first
+    popped entry that is itself free is exactly what a full rescan would
+    pick.  An entry hit by a taken rectangle Q is replaced by its parts
+    above, below, left and right of Q, which together hold every free
+    rectangle it held.  A full rescan per rectangle costs cells x rectangles.
+
+    Which rectangle owns a cell is kept in lists (fast for short rectangles)
+    and, if ``owner`` (an (h, w) int array of -1) is given, also there for
+    checking tall rectangles in one numpy call.
     """
-    h, w = m.shape
-    heap = [(-int(rh * rw), int(r), int(c), -int(rw), int(rh))
-            for r, c, rh, rw in _maximal_rectangles(m).tolist()]
+    heap = [(-rh * rw, r, c, -rw, rh) for r, c, rh, rw in seeds]
     heapq.heapify(heap)
-    seen = {(e[1], e[2], e[4], -e[3]) for e in heap}
-    owner = np.full((h, w), -1, dtype=np.int32)
-    todo = int(m.sum())
+    seen = set(seeds)
+    rows = [[-1] * w for _ in range(h)]
     out: List[Rect] = []
     pop, push = heapq.heappop, heapq.heappush
     while todo:
         neg_area, r, c, neg_w, rh = pop(heap)
         rw = -neg_w
-        sub = owner[r:r + rh, c:c + rw]
-        k = int(sub.max())
+        c1 = c + rw
+        if owner is not None and rh > 4:
+            k = int(owner[r:r + rh, c:c1].max())
+        else:
+            k = -1
+            for i in range(r, r + rh):
+                k = max(rows[i][c:c1])
+                if k >= 0:
+                    break
         if k < 0:
-            sub[...] = len(out)
+            n = len(out)
+            fill = [n] * rw
+            for i in range(r, r + rh):
+                rows[i][c:c1] = fill
+            if owner is not None:
+                owner[r:r + rh, c:c1] = n
             out.append((r, c, rh, rw))
             todo += neg_area
             continue
         qr, qc, qh, qw = out[k]
-        qr1, qc1, r1, c1 = qr + qh, qc + qw, r + rh, c + rw
-        parts = []
+        qr1, qc1, r1 = qr + qh, qc + qw, r + rh
         if qr > r:
-            parts.append((r, c, qr - r, rw))
-        if qr1 < r1:
-            parts.append((qr1, c, r1 - qr1, rw))
-        if qc > c:
-            parts.append((r, c, rh, qc - c))
-        if qc1 < c1:
-            parts.append((r, qc1, rh, c1 - qc1))
-        for part in parts:
+            part = (r, c, qr - r, rw)
             if part not in seen:
                 seen.add(part)
-                push(heap, (-part[2] * part[3], part[0], part[1], -part[3], part[2]))
+                push(heap, (-part[2] * rw, r, c, neg_w, part[2]))
+        if qr1 < r1:
+            part = (qr1, c, r1 - qr1, rw)
+            if part not in seen:
+                seen.add(part)
+                push(heap, (-part[2] * rw, qr1, c, neg_w, part[2]))
+        if qc > c:
+            part = (r, c, rh, qc - c)
+            if part not in seen:
+                seen.add(part)
+                push(heap, (-rh * part[3], r, c, -part[3], rh))
+        if qc1 < c1:
+            part = (r, qc1, rh, c1 - qc1)
+            if part not in seen:
+                seen.add(part)
+                push(heap, (-rh * part[3], r, qc1, -part[3], rh))
     return out
+
+
+def _greedy_large(m: np.ndarray) -> List[Rect]:
+    """The greedy with numpy finding the maximal rectangles and checking tall ones."""
+    h, w = m.shape
+    seeds = [tuple(x) for x in _maximal_rectangles(m).tolist()]
+    owner = np.full((h, w), -1, dtype=np.int32)
+    return _largest_first(seeds, h, w, int(np.count_nonzero(m)), owner)
 
 
 def _row_runs(row: List[bool], w: int) -> List[int]:
@@ -171,55 +203,61 @@ def _row_runs(row: List[bool], w: int) -> List[int]:
 
 
 def _greedy_small(rows: List[List[bool]]) -> List[Rect]:
-    """The same greedy as a direct rescan, for masks too small for numpy to pay."""
+    """The greedy in plain Python: maximal rectangles found as in _maximal_rectangles."""
     h, w = len(rows), len(rows[0])
-    rows = [list(row) for row in rows]
     run = [_row_runs(row, w) for row in rows]
-    todo = sum(map(sum, rows))
-    out: List[Rect] = []
-    while todo:
-        best_area, best = 0, None
-        for r in range(h):
-            lens = run[r]
-            below = h - r
-            for c in range(w):
-                width = lens[c]
-                if width * below <= best_area:
-                    continue  # cannot beat the best even as a full-height block
-                i = r
-                while True:
-                    # strict '>' keeps the smallest (r0, c0) and, at equal
-                    # area, the wider rectangle, which is seen first.
-                    area = width * (i - r + 1)
-                    if area > best_area:
-                        best_area, best = area, (r, c, i - r + 1, width)
-                    i += 1
-                    if i == h or width * below <= best_area:
+    run.append([0] * (w + 1))
+    # down[r][c + 1]: True cells from (r, c) going down; down[r][0] = 0.
+    down = [[0] * (w + 1) for _ in range(h + 1)]
+    for r in range(h - 1, -1, -1):
+        row, cur, nxt = rows[r], down[r], down[r + 1]
+        for c in range(w):
+            if row[c]:
+                cur[c + 1] = nxt[c + 1] + 1
+    seeds: List[Rect] = []
+    todo = 0
+    zero = run[h]
+    for r in range(h):
+        lens = run[r]
+        above = run[r - 1] if r else zero
+        dn = down[r]
+        for c in range(w):
+            width = lens[c]
+            if not width:
+                continue
+            todo += 1
+            ub = above[c]
+            lb = dn[c]
+            if width <= ub or dn[c + 1] <= lb:
+                continue  # extends up or left: no maximal rectangle starts here
+            i = r
+            while True:
+                nxt = run[i + 1][c]
+                if nxt < width:
+                    if i - r + 1 > lb:
+                        seeds.append((r, c, i - r + 1, width))
+                    if nxt <= ub:
                         break
-                    nxt = run[i][c]
-                    if not nxt:
-                        break
-                    if nxt < width:
-                        width = nxt
-        r, c, bh, bw = best
-        for i in range(r, r + bh):
-            rows[i][c:c + bw] = [False] * bw
-            run[i] = _row_runs(rows[i], w)
-        out.append(best)
-        todo -= best_area
-    return out
+                    width = nxt
+                i += 1
+    return _largest_first(seeds, h, w, todo)
 
 
-def _prepared(mask):
-    """Validated mask as (rows as lists, 0, 0) when small, else cropped (array, top, left).
+def _prepared(mask, small: int):
+    """The validated mask cropped to its True cells: (cells, top, left) or None if none.
 
-    Cropping to the True cells' bounding box keeps a few quads in a big
-    frame on the fast path; None means there is no True cell.
+    cells is a list of row lists when the crop has at most ``small`` cells,
+    else an array; a full crop comes back as its (h, w) shape, which both
+    dissections answer with one rectangle.
     """
     m = _as_mask(mask)
-    if m.size <= _SMALL_AREA:
+    if m.size <= small:
         rows = m.tolist()
-        return (rows, 0, 0) if any(map(any, rows)) else None
+        if not any(map(any, rows)):
+            return None
+        if all(map(all, rows)):
+            return (len(rows), len(rows[0])), 0, 0
+        return rows, 0, 0
     rows_any = m.any(axis=1)
     if not rows_any.any():
         return None
@@ -229,7 +267,9 @@ def _prepared(mask):
     left = int(cols_any.argmax())
     right = len(cols_any) - int(cols_any[::-1].argmax())
     sub = m[top:bottom, left:right]
-    if sub.size <= _SMALL_AREA:
+    if sub.all():
+        return sub.shape, top, left
+    if sub.size <= small:
         return sub.tolist(), top, left
     return sub, top, left
 
@@ -250,10 +290,12 @@ def greedy_rectangles(mask) -> List[Rect]:
     largest first, that partition the True cells.  Raises ``ValueError`` for
     a mask that is not 2-D booleans (or 0/1).
     """
-    prep = _prepared(mask)
+    prep = _prepared(mask, _SMALL_GREEDY)
     if prep is None:
         return []
     m, top, left = prep
+    if isinstance(m, tuple):
+        return [(top, left) + m]
     if isinstance(m, list):
         return _shifted(_greedy_small(m), top, left)
     return _shifted(_greedy_large(m), top, left)
@@ -402,10 +444,12 @@ def min_rectangles(mask, prefer: Optional[str] = "fewer-t") -> List[Rect]:
     """
     if prefer not in PREFER:
         raise ValueError(f"prefer must be one of {PREFER}, got {prefer!r}")
-    prep = _prepared(mask)
+    prep = _prepared(mask, _SMALL_MIN)
     if prep is None:
         return []
     m, top, left = prep
+    if isinstance(m, tuple):
+        return [(top, left) + m]
     if isinstance(m, list):
         return _shifted(_min_small(m, prefer), top, left)
     return _shifted(_min_large(m, prefer), top, left)
