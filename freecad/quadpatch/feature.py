@@ -42,13 +42,15 @@ PARAMETERS = (
     ("Periodic", "App::PropertyBool", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "Allow patches that close on themselves (tubes, tori)."), True),
     ("Degree", "App::PropertyInteger", "Surface",
-     QT_TRANSLATE_NOOP("App::Property", "Degree of the B-spline surface fitted to each patch."), 3),
+     QT_TRANSLATE_NOOP("App::Property", "Degree of each patch's B-spline surface: 1 (bilinear) "
+                       "or 3 (bicubic)."), 3),
     ("KeepTriangles", "App::PropertyBool", "Surface",
      QT_TRANSLATE_NOOP("App::Property", "Keep the leftover triangles as planar faces so that the "
                        "shape stays closed."), True),
 )
 PARAMETER_NAMES = tuple(p[0] for p in PARAMETERS)
 METHODS = ("paper", "improved")
+DEGREES = (1, 3)   # what cad.build_shape builds: bilinear or bicubic faces
 
 RESULTS = (
     ("Patches", "App::PropertyInteger", QT_TRANSLATE_NOOP("App::Property", "Number of quadrangulated patches.")),

@@ -17,7 +17,6 @@ RANGES = {
     "Qmax": (0.0, 360.0, 5.0, 1, " \u00b0"),
     "PhiMin": (0.0, 180.0, 5.0, 1, " \u00b0"),
     "MinPolygonQuads": (1, 100000, 1, None, ""),
-    "Degree": (1, 5, 1, None, ""),
 }
 
 
@@ -53,9 +52,9 @@ class QuadPatchTaskPanel:
         self.show_results()
 
     def _make_widget(self, name):
-        if name == "Method":
+        if name in ("Method", "Degree"):
             widget = QtGui.QComboBox()
-            widget.addItems(list(feature.METHODS))
+            widget.addItems([str(x) for x in (feature.METHODS if name == "Method" else feature.DEGREES)])
         elif name in ("Periodic", "KeepTriangles"):
             widget = QtGui.QCheckBox()
         else:
@@ -82,7 +81,7 @@ class QuadPatchTaskPanel:
         out = {}
         for name, widget in self.widgets.items():
             if isinstance(widget, QtGui.QComboBox):
-                out[name] = widget.currentText()
+                out[name] = int(widget.currentText()) if name == "Degree" else widget.currentText()
             elif isinstance(widget, QtGui.QCheckBox):
                 out[name] = widget.isChecked()
             else:

@@ -48,13 +48,15 @@ class ViewProviderQuadPatch:
         if mode != 0:
             return None          # let FreeCAD handle Transform etc.
         from .task_panel import QuadPatchTaskPanel
-        FreeCADGui.Control.showDialog(QuadPatchTaskPanel(vobj.Object))
+        self.panel = QuadPatchTaskPanel(vobj.Object)   # kept so macros and tests can reach it
+        FreeCADGui.Control.showDialog(self.panel)
         return True
 
     def unsetEdit(self, vobj, mode=0):
         if mode != 0:
             return None
         FreeCADGui.Control.closeDialog()
+        self.panel = None
         return True
 
     def onDelete(self, vobj, subelements):

@@ -1,0 +1,222 @@
+# Run inside the FreeCAD GUI by tests/test_gui.py (freecad under xvfb-run):
+# drives the workbench like a user would and writes what it saw to
+# $QUADPATCH_GUI_OUT/result.json for the test to judge.  It never decides
+# pass/fail itself; anything unexpected is recorded as "error".
+#   QUADPATCH_GUI_MODE=full          the whole session (default)
+#   QUADPATCH_GUI_MODE=registration  only: is the workbench there once, does it work
+#   QUADPATCH_STANDIN=1              use tests/gui_macros/standin.py instead of the real layers
+import json
+import os
+import sys
+import time
+import traceback
+
+import FreeCAD
+import FreeCADGui
+from PySide import QtCore, QtGui
+
+OUT = os.environ["QUADPATCH_GUI_OUT"]
+MODE = os.environ.get("QUADPATCH_GUI_MODE", "full")
+HERE = os.environ["QUADPATCH_GUI_MACROS"]
+sys.path.insert(0, HERE)
+result = {"mode": MODE, "steps": []}
+
+
+def note(step, **values):
+    result["steps"].append(step)
+    result[step] = values
+
+
+def faces_and_colours(obj):
+    vobj = obj.ViewObject
+    return {"faces": len(obj.Shape.Faces), "face_patch": list(obj.FacePatch),
+            "colours": [list(c) for c in vobj.DiffuseColor], "status": obj.Status}
+
+
+DIALOGS = []   # every message box shown during the session, in order
+
+
+def close_message_boxes():
+    """Accept any message box (and record its text): the test's stand-in for a user clicking OK."""
+    for widget in QtGui.QApplication.topLevelWidgets():
+        if isinstance(widget, QtGui.QMessageBox) and widget.isVisible():
+            DIALOGS.append({"step": result["steps"][-1] if result["steps"] else None,
+                            "title": widget.windowTitle(), "text": widget.text()})
+            widget.done(0)
+
+
+def registration():
+    import freecad.quadpatch.init_gui as init_gui
+    names = [w for w in FreeCADGui.listWorkbenches() if "QuadPatch" in w]
+    FreeCADGui.activateWorkbench("QuadPatchWorkbench")
+    toolbars = [t.windowTitle() for t in FreeCADGui.getMainWindow().findChildren(QtGui.QToolBar)
+                if t.isVisible()]
+    note("registration", workbenches=names, active=FreeCADGui.activeWorkbench().name(),
+         register_again=init_gui.register(),
+         init_gui_file=init_gui.__file__,
+         modules=sorted(m for m in sys.modules if m.startswith("freecad.quadpatch.init_gui")),
+         commands=sorted(c for c in FreeCADGui.listCommands() if c.startswith("QuadPatch")),
+         toolbar="QuadPatch" in toolbars)
+
+
+def make_grid_mesh(doc, name, nx=8, ny=6):
+    import standin
+    v, t = standin.height_field(nx, ny)
+    obj = doc.addObject("Mesh::Feature", name)
+    obj.Mesh = standin.make_mesh(v, t)
+    return obj
+
+
+def full_session():
+    from freecad.quadpatch import feature
+    from freecad.quadpatch.gui import colours, commands
+    doc = FreeCAD.newDocument("QuadPatchGui")
+    mesh = make_grid_mesh(doc, "Grid")
+    doc.recompute()
+    points_before = [tuple(p) for p in mesh.Mesh.Topology[0]]
+
+    FreeCADGui.Selection.clearSelection()
+    inactive = FreeCADGui.isCommandActive("QuadPatch_Decompose")
+    FreeCADGui.Selection.addSelection(mesh)
+    active = FreeCADGui.isCommandActive("QuadPatch_Decompose")
+    undo_before = list(doc.UndoNames)
+    FreeCADGui.runCommand("QuadPatch_Decompose")
+    FreeCADGui.updateGui()
+    feats = [o for o in doc.Objects if feature.is_quadpatch(o)]
+    obj = feats[0]
+    note("decompose", features=len(feats), command_inactive_without_mesh=not inactive,
+         command_active_with_mesh=active, new_undo=list(doc.UndoNames)[:len(doc.UndoNames) - len(undo_before)],
+         patches=obj.Patches, leftover=obj.LeftoverTriangles, source_hidden=not mesh.ViewObject.Visibility,
+         mesh_unchanged=[tuple(p) for p in mesh.Mesh.Topology[0]] == points_before,
+         expected_colours=[list(c) for c in colours.face_colours(obj.FacePatch)],
+         icon=obj.ViewObject.Proxy.getIcon(), icon_exists=os.path.isfile(obj.ViewObject.Proxy.getIcon()),
+         children=[c.Name for c in obj.ViewObject.Proxy.claimChildren()],
+         **faces_and_colours(obj))
+
+    view = FreeCADGui.ActiveDocument.ActiveView
+    view.viewIsometric()
+    FreeCADGui.SendMsgToActiveView("ViewFit")
+    FreeCADGui.updateGui()
+    png = os.path.join(OUT, "view.png")
+    view.saveImage(png, 400, 300, "White")
+    note("image", path=png)
+
+    # A parameter change is one undoable step; undo restores shape and colours.
+    doc.openTransaction("Keep no triangles")
+    obj.KeepTriangles = False
+    doc.recompute()
+    doc.commitTransaction()
+    changed = faces_and_colours(obj)
+    doc.undo()
+    FreeCADGui.updateGui()
+    undone = faces_and_colours(obj)
+    doc.undo()                     # the command itself
+    FreeCADGui.updateGui()
+    after_undo_all = [o.Name for o in doc.Objects]
+    doc.redo()
+    FreeCADGui.updateGui()
+    obj = doc.getObject(obj.Name)
+    note("undo", changed=changed, undone=undone, undone_keep=obj is not None and obj.KeepTriangles,
+         after_undo_all=after_undo_all, redone=obj is not None and feature.is_quadpatch(obj),
+         redone_faces=obj.Faces if obj is not None else None)
+
+    # Task panel: Apply shows live numbers, Cancel restores, OK keeps.
+    vp = obj.ViewObject.Proxy
+    vp.doubleClicked(obj.ViewObject)
+    FreeCADGui.updateGui()
+    panel = vp.panel
+    opened = FreeCADGui.Control.activeDialog()
+    before = feature.parameters(obj)
+    panel.widgets["KeepTriangles"].setChecked(False)
+    panel.widgets["Qmax"].setValue(60.0)
+    panel.apply()
+    applied = {"faces": obj.Faces, "qmax": obj.Qmax.Value, "text": panel.results.text()}
+    panel.reject()
+    FreeCADGui.updateGui()
+    cancelled = {"params_restored": feature.parameters(obj) == before, "faces": obj.Faces,
+                 "dialog_closed": not FreeCADGui.Control.activeDialog()}
+    FreeCADGui.ActiveDocument.setEdit(obj.Name, 0)
+    FreeCADGui.updateGui()
+    vp.panel.widgets["Degree"].setCurrentText("1")
+    vp.panel.accept()
+    FreeCADGui.updateGui()
+    ranges = {}
+    note("task_panel", opened=opened, applied=applied, cancelled=cancelled,
+         accepted={"degree": obj.Degree, "status": obj.Status,
+                   "dialog_closed": not FreeCADGui.Control.activeDialog()},
+         undo_after_ok=list(doc.UndoNames)[:1])
+
+    # Save, close, reopen: the proxies come back and recompute still works.
+    path = os.path.join(OUT, "session.FCStd")
+    doc.saveAs(path)
+    name = obj.Name
+    FreeCAD.closeDocument(doc.Name)
+    doc = FreeCAD.openDocument(path)
+    obj = doc.getObject(name)
+    reopened = faces_and_colours(obj)
+    obj.KeepTriangles = False
+    doc.recompute()
+    FreeCADGui.updateGui()
+    note("reopen", proxy=type(obj.Proxy).__name__, view_proxy=type(obj.ViewObject.Proxy).__name__,
+         degree=obj.Degree, recomputed=faces_and_colours(obj), **reopened)
+
+    # Export through the command's own function (the file dialog is Qt's).
+    step = os.path.join(OUT, "patches.step")
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(obj)
+    export_active = FreeCADGui.isCommandActive("QuadPatch_Export")
+    ok = commands.export([obj], step)
+    note("export", active=export_active, ok=ok, size=os.path.getsize(step) if os.path.exists(step) else 0)
+
+    # A mesh without triangles: a dialog (closed here as a user would), no crash, no new object.
+    empty = doc.addObject("Mesh::Feature", "Empty")
+    doc.recompute()
+    names = [o.Name for o in doc.Objects]
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(empty)
+    seen = len(DIALOGS)
+    FreeCADGui.runCommand("QuadPatch_Decompose")
+    note("bad_mesh", dialogs=DIALOGS[seen:], objects_unchanged=[o.Name for o in doc.Objects] == names,
+         empty_visible=empty.ViewObject.Visibility)
+
+    # The preferences page loads with FreeCAD's Pref* widgets.
+    from freecad.quadpatch.gui import RESOURCES
+    ui = FreeCADGui.PySideUic.loadUi(os.path.join(RESOURCES, "ui", "preferences.ui"))
+    note("preferences", widgets=sorted(w.objectName() for w in ui.findChildren(QtGui.QWidget)
+                                       if w.metaObject().className().startswith("Gui::Pref")))
+    FreeCAD.closeDocument(doc.Name)
+
+
+def report_view_text():
+    dock = FreeCADGui.getMainWindow().findChild(QtGui.QDockWidget, "Report view")
+    widget = dock.widget() if dock else None
+    return widget.toPlainText() if hasattr(widget, "toPlainText") else ""
+
+
+def main():
+    started = time.time()
+    timer = QtCore.QTimer()
+    timer.timeout.connect(close_message_boxes)
+    timer.start(100)
+    try:
+        if os.environ.get("QUADPATCH_STANDIN") == "1":
+            import standin
+            standin.install()
+        registration()
+        if MODE == "full":
+            full_session()
+    except Exception:
+        result["error"] = traceback.format_exc()
+    for name in list(FreeCAD.listDocuments()):
+        FreeCAD.closeDocument(name)
+    FreeCADGui.updateGui()
+    timer.stop()
+    result["dialogs"] = DIALOGS
+    result["report_view"] = report_view_text()
+    result["seconds"] = round(time.time() - started, 2)
+    with open(os.path.join(OUT, "result.json"), "w") as f:
+        json.dump(result, f, indent=1, default=str)
+    QtCore.QTimer.singleShot(0, FreeCADGui.getMainWindow().close)
+
+
+main()

@@ -1,0 +1,270 @@
+"""The workbench in a real FreeCAD: GUI under xvfb-run, and freecadcmd, installed the ways users install it.
+
+Each run starts FreeCAD with a throw-away HOME (so the user's own FreeCAD
+settings and Mod/ folder are neither used nor touched), drives it with a macro
+from tests/gui_macros/ and judges the JSON the macro writes.  A run fails if
+FreeCAD exits non-zero or prints a Python traceback.
+"""
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import zlib
+
+import numpy as np
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+MACROS = os.path.join(HERE, "gui_macros")
+FREECAD = shutil.which("freecad")
+FREECADCMD = shutil.which("freecadcmd")
+XVFB = shutil.which("xvfb-run")
+
+needs_gui = pytest.mark.skipif(not (FREECAD and XVFB), reason="needs the freecad GUI and xvfb-run")
+needs_cmd = pytest.mark.skipif(not FREECADCMD, reason="needs freecadcmd")
+
+# The copy a user makes into Mod/ (everything FreeCAD and the package need).
+INSTALLED = ("Init.py", "InitGui.py", "package.xml", "resources", "freecad")
+
+
+def standin_needed():
+    """True while the CAD layer has not landed; the runs then use tests/gui_macros/standin.py."""
+    probe = "import freecad.quadpatch.cad as c; c.build_shape"
+    return subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True).returncode != 0
+
+
+def user_mod_dir(home):
+    """FreeCAD's per-user Mod/ folder for this HOME (0.20 builds differ: ~/.FreeCAD or ~/.local/share)."""
+    code = ("import sys; sys.path.insert(0, %r); from freecad.quadpatch.fcenv import load_freecad; "
+            "print(load_freecad().getUserAppDataDir())" % REPO)
+    out = subprocess.run([sys.executable, "-c", code], env=clean_env(home), capture_output=True, text=True,
+                         check=True).stdout.strip().splitlines()[-1]
+    return os.path.join(out, "Mod")
+
+
+def clean_env(home, **extra):
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("XDG_", "PYTHON", "FREECAD", "QUADPATCH"))}
+    env.update(HOME=str(home), QTWEBENGINE_CHROMIUM_FLAGS="--no-sandbox", QUADPATCH_GUI_MACROS=MACROS)
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+def install(home, how):
+    """Install QuadPatch for a FreeCAD run with this HOME; returns extra environment variables."""
+    if how == "namespace":
+        # freecad/quadpatch found on the Python path, as after a pip install.
+        # Not PYTHONPATH: FreeCAD's GUI clears it on Linux.  A .pth file in
+        # the user's site-packages is what "pip install --user -e" writes.
+        code = "import site; print(site.getusersitepackages())"
+        site = subprocess.run([sys.executable, "-c", code], env=clean_env(home), capture_output=True, text=True,
+                              check=True).stdout.strip()
+        os.makedirs(site, exist_ok=True)
+        with open(os.path.join(site, "quadpatch-dev.pth"), "w") as f:
+            f.write(REPO + "\n")
+        return {}
+    mod = os.path.join(user_mod_dir(home), "QuadPatch")
+    os.makedirs(os.path.dirname(mod), exist_ok=True)
+    if how == "linked":
+        os.symlink(REPO, mod)
+    else:                           # copied
+        os.makedirs(mod)
+        for name in INSTALLED:
+            src = os.path.join(REPO, name)
+            if os.path.isdir(src):
+                shutil.copytree(src, os.path.join(mod, name), ignore=shutil.ignore_patterns("__pycache__"))
+            else:
+                shutil.copy(src, mod)
+    return {}
+
+
+def run(cmd, home, out, extra, timeout=240):
+    env = clean_env(home, QUADPATCH_GUI_OUT=out, **extra)
+    if standin_needed():
+        env["QUADPATCH_STANDIN"] = "1"
+    proc = subprocess.run(cmd, env=env, cwd=str(out), capture_output=True, text=True, timeout=timeout)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, f"FreeCAD exited with {proc.returncode}:\n{text[-3000:]}"
+    assert "Traceback" not in text, text[-3000:]
+    assert "During initialization the error" not in text, text[-3000:]
+    return text
+
+
+def run_gui(tmp_path, how, mode):
+    home, out = tmp_path / "home", tmp_path / "out"
+    home.mkdir()
+    out.mkdir()
+    extra = install(home, how)
+    extra["QUADPATCH_GUI_MODE"] = mode
+    cmd = [XVFB, "-a", "-s", "-screen 0 1280x1024x24", FREECAD, os.path.join(MACROS, "gui_session.py")]
+    run(cmd, home, out, extra)
+    with open(out / "result.json") as f:
+        result = json.load(f)
+    assert "error" not in result, result["error"]
+    assert "Traceback" not in result["report_view"], result["report_view"]
+    return result
+
+
+def read_png(path):
+    """(height, width, channels) uint8 array of an 8-bit RGB/RGBA PNG, without any imaging library."""
+    with open(path, "rb") as f:
+        data = f.read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG file"
+    pos, idat = 8, b""
+    while pos < len(data):
+        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + length]
+        if kind == b"IHDR":
+            width, height, depth, colour = struct.unpack(">IIBB", body[:10])
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + length
+    assert depth == 8 and colour in (2, 6), (depth, colour)
+    bpp = 3 if colour == 2 else 4
+    raw = zlib.decompress(idat)
+    stride = width * bpp
+    rows, prev = [], bytearray(stride)
+    for y in range(height):
+        kind, line = raw[y * (stride + 1)], bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        for i in range(stride):
+            a = line[i - bpp] if i >= bpp else 0
+            b = prev[i]
+            c = prev[i - bpp] if i >= bpp else 0
+            if kind == 1:
+                line[i] = (line[i] + a) & 255
+            elif kind == 2:
+                line[i] = (line[i] + b) & 255
+            elif kind == 3:
+                line[i] = (line[i] + (a + b) // 2) & 255
+            elif kind == 4:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append(bytes(line))
+        prev = line
+    return np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(height, width, bpp)
+
+
+def close(colour_a, colour_b, tol):
+    return all(abs(x - y) <= tol for x, y in zip(colour_a[:3], colour_b[:3]))
+
+
+@needs_gui
+def test_gui_session_linked_into_mod(tmp_path):
+    r = run_gui(tmp_path, "linked", "full")
+    assert r["steps"][-1] == "preferences", r["steps"]
+
+    reg = r["registration"]
+    assert reg["workbenches"] == ["QuadPatchWorkbench"] and reg["active"] == "QuadPatchWorkbench"
+    assert reg["register_again"] is False and reg["modules"] == ["freecad.quadpatch.init_gui"]
+    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export"] and reg["toolbar"]
+
+    d = r["decompose"]
+    assert d["command_inactive_without_mesh"] and d["command_active_with_mesh"]
+    assert d["features"] == 1 and d["status"] == "OK" and d["patches"] >= 1
+    assert d["new_undo"] == ["Decompose mesh into patches"], "the command must be one transaction"
+    assert d["source_hidden"] and d["mesh_unchanged"] and d["children"] == ["Grid"]
+    assert d["icon_exists"] and d["icon"].endswith("QuadPatchFeature.svg")
+    # One colour per face: its patch's blue, or green for a leftover triangle.
+    assert d["faces"] == len(d["face_patch"]) == len(d["colours"]) > 0
+    assert np.allclose(d["colours"], d["expected_colours"], atol=1e-6)
+    for k, c in zip(d["face_patch"], d["colours"]):
+        if k < 0:
+            assert c[1] > c[0] and c[1] > c[2], c          # green
+        else:
+            assert c[2] > c[0] and c[2] > c[1] - 0.05, c   # blue
+    patch_colours = {tuple(c) for k, c in zip(d["face_patch"], d["colours"]) if k >= 0}
+    assert len(patch_colours) == len({k for k in d["face_patch"] if k >= 0}), "each patch its own shade"
+
+    img = read_png(r["image"]["path"])
+    rgb = img[:, :, :3].astype(int)
+    background = (rgb > 245).all(axis=2)
+    assert background.mean() < 0.95, "the 3D view image is blank"
+    bluish = (rgb[:, :, 2] > rgb[:, :, 0] + 20)
+    assert bluish.sum() > 500, "no patch colour visible in the 3D view"
+    if d["leftover"]:
+        greenish = (rgb[:, :, 1] > rgb[:, :, 0] + 20) & (rgb[:, :, 1] > rgb[:, :, 2] + 20)
+        assert greenish.sum() > 20, "leftover triangles not green in the 3D view"
+
+    u = r["undo"]
+    assert u["changed"]["faces"] == d["patches"] == len(u["changed"]["colours"])
+    assert u["undone"]["faces"] == d["faces"] and np.allclose(u["undone"]["colours"], d["colours"])
+    assert u["undone_keep"] is True
+    assert u["after_undo_all"] == ["Grid"], "undoing the command removes the feature"
+    assert u["redone"] and u["redone_faces"] == d["faces"]
+
+    t = r["task_panel"]
+    assert t["opened"]
+    assert t["applied"]["faces"] == d["patches"] and t["applied"]["qmax"] == 60.0
+    assert f"{d['patches']} patches" in t["applied"]["text"], "Apply shows the new numbers"
+    assert t["cancelled"] == {"params_restored": True, "faces": d["faces"], "dialog_closed": True}
+    assert t["accepted"] == {"degree": 1, "status": "OK", "dialog_closed": True}
+    assert t["undo_after_ok"] == ["Edit QuadPatch parameters"]
+
+    o = r["reopen"]
+    assert (o["proxy"], o["view_proxy"]) == ("QuadPatchFeature", "ViewProviderQuadPatch")
+    assert o["degree"] == 1 and o["faces"] == d["faces"]
+    assert len(o["colours"]) == o["faces"]
+    assert all(close(a, b, 1 / 255 + 1e-6) for a, b in zip(o["colours"], d["colours"])), "colours survive a reopen"
+    assert o["recomputed"]["faces"] == d["patches"] == len(o["recomputed"]["colours"])
+
+    e = r["export"]
+    assert e["active"] and e["ok"] and e["size"] > 1000
+
+    b = r["bad_mesh"]
+    assert [x["step"] for x in r["dialogs"]] == ["export"], "the bad mesh is the only dialog"
+    assert len(b["dialogs"]) == 1 and "no triangles" in b["dialogs"][0]["text"]
+    assert b["objects_unchanged"] and b["empty_visible"]
+    assert "no triangles" in r["report_view"]
+
+    assert r["preferences"]["widgets"] == sorted(["Qmax", "PhiMin", "Method", "MinPolygonQuads", "Periodic",
+                                                  "Degree", "KeepTriangles"])
+
+
+@needs_gui
+def test_gui_registers_once_as_a_namespace_package(tmp_path):
+    r = run_gui(tmp_path, "namespace", "registration")
+    reg = r["registration"]
+    assert reg["workbenches"] == ["QuadPatchWorkbench"] and reg["active"] == "QuadPatchWorkbench"
+    assert reg["init_gui_file"].startswith(REPO) and reg["register_again"] is False
+    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export"] and reg["toolbar"]
+
+
+@needs_cmd
+@pytest.mark.parametrize("how", ["copied", "namespace"])
+def test_freecadcmd_builds_saves_and_reopens(tmp_path, how):
+    home, out = tmp_path / "home", tmp_path / "out"
+    home.mkdir()
+    out.mkdir()
+    extra = install(home, how)
+    run([FREECADCMD, os.path.join(MACROS, "app_session.py")], home, out, extra)
+    with open(out / "app.json") as f:
+        r = json.load(f)
+    assert "error" not in r, r["error"]
+    expected_root = str(home) if how == "copied" else REPO
+    assert os.path.realpath(r["package_file"]).startswith(os.path.realpath(expected_root)), r["package_file"]
+    assert r["gui_up"] is False and r["gui_modules"] == []
+    assert r["created"]["status"] == "OK" and r["created"]["faces"] == r["created"]["shape_faces"] > 0
+    again = r["reopened"]
+    assert again["proxy"] == "QuadPatchFeature" and again["degree"] == 1 and again["valid"]
+    assert again["status"] == "OK" and again["faces"] == again["patches"]
+
+
+def test_package_xml_is_what_the_addon_manager_and_freecad_read():
+    from freecad.quadpatch import fcenv
+    try:
+        FreeCAD = fcenv.load_freecad()
+    except fcenv.FreeCADNotFound:
+        pytest.skip("FreeCAD is not installed")
+    import freecad.quadpatch
+    meta = FreeCAD.Metadata(os.path.join(REPO, "package.xml"))
+    assert meta.Name == "QuadPatch" and meta.Version == freecad.quadpatch.__version__
+    assert meta.supportsCurrentFreeCAD()
+    assert os.path.isfile(os.path.join(REPO, meta.Icon))
+    (wb,) = meta.Content["workbench"]
+    assert wb.Classname == "QuadPatchWorkbench"
+    # FreeCAD runs <repo>/<subdirectory>/InitGui.py: it must be the root one.
+    assert os.path.isfile(os.path.join(REPO, wb.Subdirectory, "InitGui.py"))
+    assert not os.path.exists(os.path.join(REPO, "freecad", "__init__.py")), "would shadow FreeCAD's own package"
