@@ -113,7 +113,7 @@ def masks(max_side):
 @st.composite
 def blobs(draw, side=40):
     """Unions of rectangles with rectangular holes: large, polygon-like masks."""
-    rows = draw(st.integers(21, side))  # above _SMALL_AREA: the numpy paths
+    rows = draw(st.integers(21, side))  # big enough to be worth numpy
     cols = draw(st.integers(21, side))
     m = np.zeros((rows, cols), dtype=bool)
     for value, n in ((True, draw(st.integers(1, 8))), (False, draw(st.integers(0, 6)))):
