@@ -217,21 +217,28 @@ def test_preferences_give_the_defaults(layers, doc):
 
 # --- the real layers --------------------------------------------------------
 
-def test_real_layers_on_a_height_field(doc):
-    pytest.importorskip("freecad.quadpatch.cad")
-    mesh = add_mesh(doc, nx=8, ny=6)
+def test_real_layers_on_a_folded_mesh(doc):
+    v, t = standin.folded_mesh()
+    mesh = doc.addObject("Mesh::Feature", "Folded")
+    mesh.Mesh = standin.make_mesh(v, t)
     obj = make_patches(mesh)
     assert obj.Status == "OK", obj.Status
-    assert obj.Patches >= 1 and obj.Faces == len(obj.Shape.Faces) == len(obj.FacePatch)
+    assert obj.Patches >= 2 and obj.LeftoverTriangles >= 1
+    assert obj.Faces == len(obj.Shape.Faces) == len(obj.FacePatch)
     assert obj.Patches == len({k for k in obj.FacePatch if k >= 0})
     assert obj.LeftoverTriangles == list(obj.FacePatch).count(-1)
-    # The B-spline surfaces pass through the mesh: the shape spans its bounding box.
+    assert obj.Quads * 2 + obj.LeftoverTriangles == len(t)
+    assert obj.Valid
+    # The surfaces interpolate the mesh vertices: the shape spans the mesh's bounding box.
     bb = obj.Shape.BoundBox
-    assert (bb.XMin, bb.YMin, bb.XMax, bb.YMax) == pytest.approx((0, 0, 8, 6), abs=1e-6)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    assert (bb.XMin, bb.YMin, bb.XMax, bb.YMax) == pytest.approx((lo[0], lo[1], hi[0], hi[1]), abs=1e-6)
+    obj.KeepTriangles = False
+    doc.recompute()
+    assert obj.Faces == obj.Patches and -1 not in obj.FacePatch
 
 
 def test_real_layers_keep_the_mesh_placement(doc):
-    pytest.importorskip("freecad.quadpatch.cad")
     mesh = add_mesh(doc, nx=4, ny=4)
     mesh.Placement = FreeCAD.Placement(FreeCAD.Vector(100, 0, 0), FreeCAD.Rotation())
     obj = make_patches(mesh)

@@ -30,12 +30,6 @@ needs_cmd = pytest.mark.skipif(not FREECADCMD, reason="needs freecadcmd")
 INSTALLED = ("Init.py", "InitGui.py", "package.xml", "resources", "freecad")
 
 
-def standin_needed():
-    """True while the CAD layer has not landed; the runs then use tests/gui_macros/standin.py."""
-    probe = "import freecad.quadpatch.cad as c; c.build_shape"
-    return subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True).returncode != 0
-
-
 def user_mod_dir(home):
     """FreeCAD's per-user Mod/ folder for this HOME (0.20 builds differ: ~/.FreeCAD or ~/.local/share)."""
     code = ("import sys; sys.path.insert(0, %r); from freecad.quadpatch.fcenv import load_freecad; "
@@ -82,8 +76,6 @@ def install(home, how):
 
 def run(cmd, home, out, extra, timeout=240):
     env = clean_env(home, QUADPATCH_GUI_OUT=out, **extra)
-    if standin_needed():
-        env["QUADPATCH_STANDIN"] = "1"
     proc = subprocess.run(cmd, env=env, cwd=str(out), capture_output=True, text=True, timeout=timeout)
     text = proc.stdout + proc.stderr
     assert proc.returncode == 0, f"FreeCAD exited with {proc.returncode}:\n{text[-3000:]}"
@@ -163,7 +155,8 @@ def test_gui_session_linked_into_mod(tmp_path):
 
     d = r["decompose"]
     assert d["command_inactive_without_mesh"] and d["command_active_with_mesh"]
-    assert d["features"] == 1 and d["status"] == "OK" and d["patches"] >= 1
+    # The folded mesh (standin.folded_mesh) gives several patches and a few leftover triangles.
+    assert d["features"] == 1 and d["status"] == "OK" and d["patches"] >= 2 and d["leftover"] >= 1
     assert d["new_undo"] == ["Decompose mesh into patches"], "the command must be one transaction"
     assert d["source_hidden"] and d["mesh_unchanged"] and d["children"] == ["Grid"]
     assert d["icon_exists"] and d["icon"].endswith("QuadPatchFeature.svg")
@@ -184,9 +177,8 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert background.mean() < 0.95, "the 3D view image is blank"
     bluish = (rgb[:, :, 2] > rgb[:, :, 0] + 20)
     assert bluish.sum() > 500, "no patch colour visible in the 3D view"
-    if d["leftover"]:
-        greenish = (rgb[:, :, 1] > rgb[:, :, 0] + 20) & (rgb[:, :, 1] > rgb[:, :, 2] + 20)
-        assert greenish.sum() > 20, "leftover triangles not green in the 3D view"
+    greenish = (rgb[:, :, 1] > rgb[:, :, 0] + 20) & (rgb[:, :, 1] > rgb[:, :, 2] + 20)
+    assert greenish.sum() > 20, "leftover triangles not green in the 3D view"
 
     u = r["undo"]
     assert u["changed"]["faces"] == d["patches"] == len(u["changed"]["colours"])

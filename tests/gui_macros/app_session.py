@@ -14,8 +14,6 @@ sys.path.insert(0, os.environ["QUADPATCH_GUI_MACROS"])
 result = {}
 try:
     import standin
-    if os.environ.get("QUADPATCH_STANDIN") == "1":
-        standin.install()
     import freecad.quadpatch
     from freecad.quadpatch import make_patches
     result["package_file"] = freecad.quadpatch.__file__
@@ -23,7 +21,7 @@ try:
     result["gui_modules"] = sorted(m for m in sys.modules if m.startswith("freecad.quadpatch.gui")
                                    or m == "freecad.quadpatch.init_gui")
     doc = FreeCAD.newDocument("QuadPatchApp")
-    v, t = standin.height_field(8, 6)
+    v, t = standin.folded_mesh()
     mesh = doc.addObject("Mesh::Feature", "Grid")
     mesh.Mesh = standin.make_mesh(v, t)
     obj = make_patches(mesh, degree=1)

@@ -4,7 +4,6 @@
 # pass/fail itself; anything unexpected is recorded as "error".
 #   QUADPATCH_GUI_MODE=full          the whole session (default)
 #   QUADPATCH_GUI_MODE=registration  only: is the workbench there once, does it work
-#   QUADPATCH_STANDIN=1              use tests/gui_macros/standin.py instead of the real layers
 import json
 import os
 import sys
@@ -59,9 +58,9 @@ def registration():
          toolbar="QuadPatch" in toolbars)
 
 
-def make_grid_mesh(doc, name, nx=8, ny=6):
+def make_grid_mesh(doc, name):
     import standin
-    v, t = standin.height_field(nx, ny)
+    v, t = standin.folded_mesh()
     obj = doc.addObject("Mesh::Feature", name)
     obj.Mesh = standin.make_mesh(v, t)
     return obj
@@ -199,9 +198,6 @@ def main():
     timer.timeout.connect(close_message_boxes)
     timer.start(100)
     try:
-        if os.environ.get("QUADPATCH_STANDIN") == "1":
-            import standin
-            standin.install()
         registration()
         if MODE == "full":
             full_session()

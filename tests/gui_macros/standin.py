@@ -128,3 +128,23 @@ def install(monkeypatch=None):
         monkeypatch.setattr(core, "decompose", decompose)
     else:
         core.decompose = decompose
+
+
+def folded_mesh(nx=8, ny=6, slope=0.8):
+    """A height field folded sharply along x = nx/2, with one cell split into a 4-triangle fan.
+
+    For the real layers: the fold (dihedral angle about 103 degrees, below
+    the paper's 150) splits it into patches on either side, and the fan's
+    triangles cannot be paired into the grid, so some are left over.
+    """
+    v, t = height_field(nx, ny, amplitude=0.0)
+    v[:, 2] = slope * np.abs(v[:, 0] - nx / 2)
+    # Cell (1, 1): replace its two triangles by four around the cell centre.
+    a = 1 * (nx + 1) + 1
+    b, c, d = a + 1, a + nx + 1, a + nx + 2
+    cell = [k for k, tri in enumerate(t.tolist()) if set(tri) <= {a, b, c, d}]
+    centre = len(v)
+    v = np.vstack([v, v[[a, b, c, d]].mean(axis=0)])
+    keep = np.delete(t, cell, axis=0)
+    fan = np.array([(a, b, centre), (b, d, centre), (d, c, centre), (c, a, centre)], dtype=np.int64)
+    return v, np.vstack([keep, fan])
