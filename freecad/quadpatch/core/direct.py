@@ -27,6 +27,7 @@ from .topology import Topology
 INF = math.inf
 FRONTIER = False
 LOOKAHEAD = 1
+ROUND_ROBIN_ABOVE = 48
 
 
 class Grower:
@@ -148,9 +149,20 @@ class Grower:
         for t in inside:
             self.used[t] = 0
         blocked = [periodic[0], periodic[1], periodic[0], periodic[1]]    # top, right, bottom, left
+        turn = 0
         while True:
             best = None
-            for side in range(4):
+            # Small patches pick the side whose new row has the best mean Q;
+            # big ones (where trying all four sides per row would make growth
+            # quadratic) take the sides in turn.
+            if len(grid) + len(grid[0]) > ROUND_ROBIN_ABOVE:
+                sides = [(turn + i) % 4 for i in range(4)]
+                turn = (turn + 1) % 4
+                first_fit = True
+            else:
+                sides = range(4)
+                first_fit = False
+            for side in sides:
                 if blocked[side]:
                     continue
                 if side in (0, 2):
@@ -177,6 +189,8 @@ class Grower:
                 score = total / len(pairs) if self.mode == "q" else (-len(pairs) if self.mode == "long" else len(pairs))
                 if best is None or score < best[0]:
                     best = (score, side, w, pairs, wraps, core)
+                if first_fit:
+                    break
             if best is None:
                 break
             _, side, w, pairs, wraps, core = best
