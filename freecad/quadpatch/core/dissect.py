@@ -366,16 +366,35 @@ def _independent_chords(nh: int, nv: int, adj: List[List[int]]) -> Tuple[List[bo
     return in_h, [not x for x in in_v]
 
 
-def _max_independent_chords(hch: np.ndarray, vch: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """_independent_chords for chord arrays with rows (line, first point, last point)."""
+def _chord_points(ch: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every grid point on the chords: (chord index, line, position along the line)."""
+    length = ch[:, 2] - ch[:, 1] + 1
+    which = np.repeat(np.arange(len(ch)), length)
+    start = np.repeat(np.cumsum(length) - length, length)
+    along = ch[which, 1] + np.arange(len(which)) - start
+    return which, ch[which, 0], along
+
+
+def _max_independent_chords(hch: np.ndarray, vch: np.ndarray, shape) -> Tuple[np.ndarray, np.ndarray]:
+    """_independent_chords for chord arrays with rows (line, first point, last point).
+
+    Vertical chords never share a point, so painting their ids on the grid
+    and reading it along the horizontal chords finds every touching pair in
+    time linear in the chords' length (all pairs would be quadratic).
+    """
     nh, nv = len(hch), len(vch)
     if not nh or not nv:
         return np.ones(nh, dtype=bool), np.ones(nv, dtype=bool)
-    hits = ((hch[:, 1, None] <= vch[None, :, 0]) & (vch[None, :, 0] <= hch[:, 2, None])
-            & (vch[None, :, 1] <= hch[:, 0, None]) & (hch[:, 0, None] <= vch[None, :, 2]))
-    hi, vi = np.nonzero(hits)
+    paint = np.full(shape, -1, dtype=np.int64)
+    which, col, row = _chord_points(vch)
+    paint[row, col] = which
+    which, row, col = _chord_points(hch)
+    hit = paint[row, col]
+    sel = hit >= 0
+    hi, vi = which[sel], hit[sel]
+    order = np.lexsort((vi, hi))
     adj: List[List[int]] = [[] for _ in range(nh)]
-    for a, b in zip(hi.tolist(), vi.tolist()):
+    for a, b in zip(hi[order].tolist(), vi[order].tolist()):
         adj[a].append(b)
     keep_h, keep_v = _independent_chords(nh, nv, adj)
     return np.array(keep_h, dtype=bool), np.array(keep_v, dtype=bool)
@@ -477,7 +496,7 @@ def _min_large(m: np.ndarray, prefer: Optional[str]) -> List[Rect]:
     vedge[:, 1:-1] = m[:, :-1] & m[:, 1:]
     hch = _chords(hedge, concave)
     vch = _chords(vedge.T, concave.T)
-    keep_h, keep_v = _max_independent_chords(hch, vch)
+    keep_h, keep_v = _max_independent_chords(hch, vch, (h + 1, w + 1))
     touched = np.zeros((h + 1, w + 1), dtype=bool)
     for i, a, b in hch[keep_h].tolist():
         hcut[i, a:b] = True
