@@ -55,7 +55,8 @@ def parse_args(argv):
                     help=f"meshes on which to run FreeCAD's own route with --cad "
                          f"(default: those of at most {FREECAD_ROUTE_DEFAULT_MAX:,} triangles)")
     ap.add_argument("--only", default=None, metavar="NAME,...", help="run only meshes whose name contains one of these")
-    ap.add_argument("--repeat", type=int, default=1, help="time each decomposition N times and keep the best")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="time each decomposition N times and keep the best (the big meshes run once)")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds allowed per job (default 1800)")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write every measurement to this JSON file")
     ap.add_argument("--decompose", default=None, metavar="MODULE:FUNCTION",
@@ -157,7 +158,7 @@ def core_table(results, method):
                        "peak MB = resident memory of the process running the decomposition (mesh included).")
     for r in rows:
         if "error" in r:
-            table.add(r["name"], *(["–"] * (len(table.header) - 2)), short(r["error"]))
+            table.add(r["name"], r.get("triangles"), *(["–"] * (len(table.header) - 3)), short(r["error"]))
             continue
         table.add(r["name"], r["triangles"], r["patches"], r["patches_ge2"], r["patches_1x1"], percent(r["coverage"]),
                   r["leftover"], r["cad_faces"], shape_text(r["largest"]),
@@ -252,7 +253,7 @@ def targets_table(results, cad, route):
     table = Table("Targets (issues 2, 3, 5), measured in this run", ["issue", "target", "measured", "result"])
 
     def check(issue, target, measured, passed):
-        table.add(issue, target, measured, "–" if passed is None else ("pass" if passed else "FAIL"))
+        table.add("#" + issue.replace(", ", ", #"), target, measured, "–" if passed is None else ("pass" if passed else "FAIL"))
 
     bunny = find(results, "bunny", "paper", 69_451)
     if bunny:
@@ -268,6 +269,8 @@ def targets_table(results, cad, route):
             check("2", f"torus 68×69: one periodic patch, 100 % ({method})",
                   f"{torus['patches']} patch(es), {percent(torus['coverage'])}, {torus['periodic_patches']} periodic",
                   torus["patches"] == 1 and torus["coverage"] == 1.0 and torus["periodic_patches"] == 1)
+    failed = [f"{r['name']} ({r['method']})" for r in results if "error" in r]
+    check("2, 6", "every mesh decomposed without an error", ", ".join(failed) or "no errors", not failed)
     invalid = [f"{r['name']} ({r['method']})" for r in results if "error" not in r and not r.get("valid", True)]
     check("2", "every decomposition valid", ", ".join(invalid) or "all valid", not invalid)
 
@@ -326,8 +329,8 @@ def main(argv=None):
     triangles_of = {}
     for name, source in sources:
         for method in methods(args):
-            job = {"kind": "core", "name": name, "source": source, "method": method, "repeat": args.repeat,
-                   "decompose": args.decompose}
+            job = {"kind": "core", "name": name, "source": source, "method": method, "decompose": args.decompose,
+                   "repeat": 1 if source["kind"] == "big" else args.repeat}
             r = run_job(job, args.timeout)
             r["method"] = method
             results.append(r)

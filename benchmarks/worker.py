@@ -159,7 +159,7 @@ def check_decomposition(dec, vertices, triangles):
 
 
 def summarise(dec, vertices, triangles):
-    """The Table 1 numbers, computed from the patches themselves rather than trusted from stats."""
+    """The Table 1 numbers, computed from the patches themselves (stats are cross-checked, not trusted)."""
     m = len(triangles)
     quads = [p.quads for p in dec.patches]
     covered = 2 * sum(quads)
@@ -180,13 +180,17 @@ def summarise(dec, vertices, triangles):
         "largest": list(largest.shape) if largest is not None else [0, 0],
         "stages": {k: float(v) for k, v in dict(dec.stats.get("seconds", {})).items()},
     }
-    mismatch = []
-    for key, mine in (("patches", row["patches"]), ("coverage", row["coverage"]), ("cad_faces", row["cad_faces"])):
-        theirs = dec.stats.get(key)
-        if theirs is not None and abs(float(theirs) - mine) > 1e-9:
-            mismatch.append(f"stats[{key!r}]={theirs} but the patches give {mine}")
-    row["stats_mismatch"] = mismatch
     return row
+
+
+def stats_disagreements(dec, row):
+    """Where dec.stats (what the CLI and JSON report show) disagrees with the patches themselves."""
+    out = []
+    for key in ("patches", "coverage", "cad_faces"):
+        theirs = dec.stats.get(key)
+        if theirs is not None and abs(float(theirs) - row[key]) > 1e-9:
+            out.append(f"stats[{key!r}]={theirs} but the patches give {row[key]}")
+    return out
 
 
 # --------------------------------------------------------------------------- jobs
@@ -206,10 +210,11 @@ def resolve_decompose(spec):
     return getattr(module, name)
 
 
-def run_core(job):
+def run_core(job, row):
     t0 = time.perf_counter()
     v, t = load_mesh(job["source"])
     load_s = time.perf_counter() - t0
+    row["triangles"] = len(t)
     decompose = resolve_decompose(job.get("decompose"))
     base = rss_mb()
     exact_peak = reset_peak()
@@ -222,14 +227,14 @@ def run_core(job):
             best = (wall, dec)
         peak = peak_mb()
     wall, dec = best
-    row = summarise(dec, v, t)
+    row.update(summarise(dec, v, t))
     row.update(seconds=wall, load_seconds=load_s, peak_mb=peak, base_mb=base, peak_exact=exact_peak)
-    row["problems"] = check_decomposition(dec, v, t)
+    row["problems"] = check_decomposition(dec, v, t) + stats_disagreements(dec, row)
     row["valid"] = not row["problems"]
     return row
 
 
-def run_freecad_route(job):
+def run_freecad_route(job, row):
     """FreeCAD's own route: one planar face per triangle, sewn by makeShapeFromMesh, then STEP."""
     from freecad.quadpatch import fcenv
     fcenv.load_freecad()
@@ -250,17 +255,12 @@ def run_freecad_route(job):
         t0 = time.perf_counter()
         shape.exportStep(out)
         stages["exportStep"] = time.perf_counter() - t0
-        return {
-            "triangles": int(mesh.CountFacets),
-            "faces": len(shape.Faces),
-            "step_bytes": os.path.getsize(out),
-            "stages": stages,
-            "seconds": sum(stages.values()),
-            "peak_mb": peak_mb(),
-        }
+        row.update(triangles=int(mesh.CountFacets), faces=len(shape.Faces), step_bytes=os.path.getsize(out),
+                   stages=stages, seconds=sum(stages.values()), peak_mb=peak_mb())
+        return row
 
 
-def run_cad(job):
+def run_cad(job, row):
     """QuadPatch end to end through freecad.quadpatch.cad.convert.run_convert."""
     from freecad.quadpatch.cad import convert
     from freecad.quadpatch.core import Params
@@ -272,12 +272,9 @@ def run_cad(job):
         report = convert.run_convert(path, out, params=Params(method=job["method"]))
         wall = time.perf_counter() - t0
         report = dict(report or {})
-        row = {
-            "seconds": wall,
-            "step_bytes": os.path.getsize(out) if os.path.exists(out) else None,
-            "peak_mb": peak_mb(),
-            "report": {k: v for k, v in report.items() if isinstance(v, (bool, int, float, str, type(None)))},
-        }
+        row.update(seconds=wall, step_bytes=os.path.getsize(out) if os.path.exists(out) else None,
+                   peak_mb=peak_mb(),
+                   report={k: v for k, v in report.items() if isinstance(v, (bool, int, float, str, type(None)))})
         row.update(cad_fields(report))
         return row
 
@@ -297,11 +294,12 @@ JOBS = {"core": run_core, "freecad": run_freecad_route, "cad": run_cad}
 def main(job_path, result_path):
     with open(job_path) as fh:
         job = json.load(fh)
+    result = {}     # filled as the job goes, so a failure still reports what was known (e.g. triangles)
     try:
-        result = JOBS[job["kind"]](job)
-    except Exception as exc:  # reported in the table, not as a traceback
+        JOBS[job["kind"]](job, result)
+    except Exception as exc:  # reported in the table; the traceback goes to stderr for whoever debugs it
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        result = {"error": f"{type(exc).__name__}: {message}"[:300]}
+        result["error"] = f"{type(exc).__name__}: {message}"[:300]
         traceback.print_exc(file=sys.stderr)
     result["name"] = job["name"]
     with open(result_path, "w") as fh:
