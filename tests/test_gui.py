@@ -47,7 +47,13 @@ def clean_env(home, **extra):
 
 
 def install(home, how):
-    """Install QuadPatch for a FreeCAD run with this HOME; returns extra environment variables."""
+    """Install QuadPatch for a FreeCAD run with this HOME: "linked" or "copied" into Mod/,
+    "namespace" (on the Python path), or several joined by "+"."""
+    for way in how.split("+"):
+        _install(home, way)
+
+
+def _install(home, how):
     if how == "namespace":
         # freecad/quadpatch found on the Python path, as after a pip install.
         # Not PYTHONPATH: FreeCAD's GUI clears it on Linux.  A .pth file in
@@ -58,7 +64,7 @@ def install(home, how):
         os.makedirs(site, exist_ok=True)
         with open(os.path.join(site, "quadpatch-dev.pth"), "w") as f:
             f.write(REPO + "\n")
-        return {}
+        return
     mod = os.path.join(user_mod_dir(home), "QuadPatch")
     os.makedirs(os.path.dirname(mod), exist_ok=True)
     if how == "linked":
@@ -71,7 +77,6 @@ def install(home, how):
                 shutil.copytree(src, os.path.join(mod, name), ignore=shutil.ignore_patterns("__pycache__"))
             else:
                 shutil.copy(src, mod)
-    return {}
 
 
 def run(cmd, home, out, extra, timeout=240):
@@ -88,8 +93,8 @@ def run_gui(tmp_path, how, mode):
     home, out = tmp_path / "home", tmp_path / "out"
     home.mkdir()
     out.mkdir()
-    extra = install(home, how)
-    extra["QUADPATCH_GUI_MODE"] = mode
+    install(home, how)
+    extra = {"QUADPATCH_GUI_MODE": mode}
     cmd = [XVFB, "-a", "-s", "-screen 0 1280x1024x24", FREECAD, os.path.join(MACROS, "gui_session.py")]
     run(cmd, home, out, extra)
     with open(out / "result.json") as f:
@@ -185,6 +190,7 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert u["undone"]["faces"] == d["faces"] and np.allclose(u["undone"]["colours"], d["colours"])
     assert u["undone_keep"] is True
     assert u["after_undo_all"] == ["Grid"], "undoing the command removes the feature"
+    assert u["mesh_visible_after_undo"] and u["mesh_hidden_after_redo"]
     assert u["redone"] and u["redone_faces"] == d["faces"]
 
     t = r["task_panel"]
@@ -216,11 +222,14 @@ def test_gui_session_linked_into_mod(tmp_path):
 
 
 @needs_gui
-def test_gui_registers_once_as_a_namespace_package(tmp_path):
-    r = run_gui(tmp_path, "namespace", "registration")
+@pytest.mark.parametrize("how", ["namespace", "namespace+copied"])
+def test_gui_registers_once_as_a_namespace_package(tmp_path, how):
+    r = run_gui(tmp_path, how, "registration")
     reg = r["registration"]
     assert reg["workbenches"] == ["QuadPatchWorkbench"] and reg["active"] == "QuadPatchWorkbench"
-    assert reg["init_gui_file"].startswith(REPO) and reg["register_again"] is False
+    assert reg["register_again"] is False and reg["modules"] == ["freecad.quadpatch.init_gui"]
+    if how == "namespace":
+        assert os.path.realpath(reg["init_gui_file"]).startswith(REPO)
     assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export"] and reg["toolbar"]
 
 
@@ -230,8 +239,8 @@ def test_freecadcmd_builds_saves_and_reopens(tmp_path, how):
     home, out = tmp_path / "home", tmp_path / "out"
     home.mkdir()
     out.mkdir()
-    extra = install(home, how)
-    run([FREECADCMD, os.path.join(MACROS, "app_session.py")], home, out, extra)
+    install(home, how)
+    run([FREECADCMD, os.path.join(MACROS, "app_session.py")], home, out, {})
     with open(out / "app.json") as f:
         r = json.load(f)
     assert "error" not in r, r["error"]

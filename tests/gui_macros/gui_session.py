@@ -112,11 +112,13 @@ def full_session():
     doc.undo()                     # the command itself
     FreeCADGui.updateGui()
     after_undo_all = [o.Name for o in doc.Objects]
+    mesh_visible_after_undo = mesh.ViewObject.Visibility
     doc.redo()
     FreeCADGui.updateGui()
     obj = doc.getObject(obj.Name)
     note("undo", changed=changed, undone=undone, undone_keep=obj is not None and obj.KeepTriangles,
-         after_undo_all=after_undo_all, redone=obj is not None and feature.is_quadpatch(obj),
+         after_undo_all=after_undo_all, mesh_visible_after_undo=mesh_visible_after_undo,
+         mesh_hidden_after_redo=not mesh.ViewObject.Visibility, redone=obj is not None and feature.is_quadpatch(obj),
          redone_faces=obj.Faces if obj is not None else None)
 
     # Task panel: Apply shows live numbers, Cancel restores, OK keeps.
