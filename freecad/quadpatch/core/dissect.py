@@ -518,25 +518,21 @@ def _min_large(m: np.ndarray, prefer: Optional[str]) -> List[Rect]:
         for i, j, mw, mn in zip(pi.tolist(), pj.tolist(), missing_west.tolist(), missing_north.tolist()):
             if touched[i, j]:
                 continue  # an earlier cut ended here and resolved it
-            # Horizontal option: along line i, away from the missing cell.
+            # Each option runs away from the missing cell until the first
+            # point an earlier cut touches, else to the end of its run of
+            # inside edges (never empty at a concave corner).
             if mw:
-                reach = int(east[i, j])
-                seg = touched[i, j + 1:j + reach + 1]
+                seg = touched[i, j + 1:j + int(east[i, j]) + 1]
             else:
-                reach = int(west[i, j - 1])
-                seg = touched[i, j - reach:j][::-1]
-            hit = seg.argmax() if reach else 0
-            h_len = int(hit) + 1 if reach and seg[hit] else reach
-            h_t = bool(reach and seg[h_len - 1] and full[i, j + h_len if mw else j - h_len])
+                seg = touched[i, j - int(west[i, j - 1]):j][::-1]
+            h_len = int(seg.argmax()) + 1 if seg.any() else len(seg)
+            h_t = bool(seg[h_len - 1] and full[i, j + h_len if mw else j - h_len])
             if mn:
-                reach = int(south[i, j])
-                seg = touched[i + 1:i + reach + 1, j]
+                seg = touched[i + 1:i + int(south[i, j]) + 1, j]
             else:
-                reach = int(north[i - 1, j])
-                seg = touched[i - reach:i, j][::-1]
-            hit = seg.argmax() if reach else 0
-            v_len = int(hit) + 1 if reach and seg[hit] else reach
-            v_t = bool(reach and seg[v_len - 1] and full[i + v_len if mn else i - v_len, j])
+                seg = touched[i - int(north[i - 1, j]):i, j][::-1]
+            v_len = int(seg.argmax()) + 1 if seg.any() else len(seg)
+            v_t = bool(seg[v_len - 1] and full[i + v_len if mn else i - v_len, j])
             if _choose_vertical(prefer, h_len, h_t, v_len, v_t):
                 a, b = (i, i + v_len) if mn else (i - v_len, i)
                 vcut[a:b, j] = True
