@@ -208,6 +208,9 @@ def test_maximal_rectangles_are_all_of_them():
         got = [tuple(x) for x in dissect._maximal_rectangles(m).tolist()]
         assert len(got) == len(set(got))
         assert set(got) == expect
+        seeds, cells = dissect._maximal_rectangles_py(m.tolist())
+        assert sorted(seeds) == sorted(got)
+        assert cells == m.sum()
 
 
 # ------------------------------------------------------------ minimum

@@ -202,8 +202,8 @@ def _row_runs(row: List[bool], w: int) -> List[int]:
     return lens
 
 
-def _greedy_small(rows: List[List[bool]]) -> List[Rect]:
-    """The greedy in plain Python: maximal rectangles found as in _maximal_rectangles."""
+def _maximal_rectangles_py(rows: List[List[bool]]) -> Tuple[List[Rect], int]:
+    """_maximal_rectangles in plain Python, and the number of True cells."""
     h, w = len(rows), len(rows[0])
     run = [_row_runs(row, w) for row in rows]
     run.append([0] * (w + 1))
@@ -240,7 +240,13 @@ def _greedy_small(rows: List[List[bool]]) -> List[Rect]:
                         break
                     width = nxt
                 i += 1
-    return _largest_first(seeds, h, w, todo)
+    return seeds, todo
+
+
+def _greedy_small(rows: List[List[bool]]) -> List[Rect]:
+    """The greedy in plain Python, for masks where numpy's call overhead dominates."""
+    seeds, todo = _maximal_rectangles_py(rows)
+    return _largest_first(seeds, len(rows), len(rows[0]), todo)
 
 
 def _prepared(mask, small: int):
