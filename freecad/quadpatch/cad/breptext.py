@@ -1,0 +1,154 @@
+"""Writer of OpenCASCADE's native BRep text format ("CASCADE Topology V1").
+
+Why a text writer instead of Part.Face / Part.Shell calls: FreeCAD's Python API
+cannot make two edges share one vertex, nor attach a known pcurve to an edge,
+so faces built one by one never share their edges and need tolerance sewing.
+Here the topology is written exactly as intended -- one vertex per corner, one
+edge per boundary segment with one exact pcurve per face that uses it -- and
+OpenCASCADE's own reader (``Part.Shape.importBrepFromString``) turns it into a
+shape in one C++ call.  The V1 format is read by every OpenCASCADE version that
+FreeCAD 0.20, 0.21 and 1.0 ship with.
+
+Shapes are numbered the way the format wants: sub-shapes are written before
+the shapes that use them and referenced as ``N - position + 1``.
+"""
+from __future__ import annotations
+
+from typing import List, Sequence, Tuple
+
+import numpy as np
+
+TOL = 1e-7  # Precision::Confusion(), OpenCASCADE's default vertex/edge/face tolerance
+
+_KINDS = ("Ve", "Ed", "Wi", "Fa", "Sh", "So", "Co")
+
+
+def _nums(a) -> str:
+    return " ".join(map(repr, np.asarray(a, dtype=np.float64).ravel().tolist()))
+
+
+def _knots(knots, mults) -> str:
+    return " ".join(f"{float(k)!r} {int(m)}" for k, m in zip(knots, mults))
+
+
+class BrepText:
+    """Accumulates geometry and topology; :meth:`text` returns the file content."""
+
+    def __init__(self):
+        self.curves3d: List[str] = []
+        self.curves2d: List[str] = []
+        self.surfaces: List[str] = []
+        self.shapes = {k: [] for k in _KINDS}
+
+    # ---- geometry (indices are 1-based, as in the format) -------------------
+    def bspline_curve(self, degree: int, poles, knots, mults) -> int:
+        poles = np.asarray(poles, dtype=np.float64)
+        self.curves3d.append(
+            f"7 0 0  {degree} {len(poles)} {len(knots)}  {_nums(poles)}\n {_knots(knots, mults)}\n"
+        )
+        return len(self.curves3d)
+
+    def line2d(self, origin, direction) -> int:
+        """A 2D line; ``direction`` must already be a unit vector (OCC normalises it)."""
+        self.curves2d.append(f"1 {_nums(origin)} {_nums(direction)}\n")
+        return len(self.curves2d)
+
+    def bspline_curve2d(self, degree: int, poles, knots, mults) -> int:
+        poles = np.asarray(poles, dtype=np.float64)
+        self.curves2d.append(
+            f"7 0 0  {degree} {len(poles)} {len(knots)}  {_nums(poles)}\n {_knots(knots, mults)}\n"
+        )
+        return len(self.curves2d)
+
+    def bspline_surface(self, net) -> int:
+        P = np.asarray(net.poles, dtype=np.float64)
+        self.surfaces.append(
+            f"9 0 0 {int(net.uperiodic)} {int(net.vperiodic)} {net.degree} {net.degree} "
+            f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  {_nums(P)}\n"
+            f"{_knots(net.uknots, net.umults)}\n{_knots(net.vknots, net.vmults)}\n"
+        )
+        return len(self.surfaces)
+
+    def plane(self, origin, normal, xdir, ydir) -> int:
+        self.surfaces.append(f"1 {_nums(origin)} {_nums(normal)} {_nums(xdir)} {_nums(ydir)}\n")
+        return len(self.surfaces)
+
+    # ---- topology (handles are (kind, 0-based index)) -----------------------
+    def _add(self, kind, data) -> Tuple[str, int]:
+        self.shapes[kind].append(data)
+        return kind, len(self.shapes[kind]) - 1
+
+    def vertex(self, xyz):
+        return self._add("Ve", _nums(xyz))
+
+    def edge(self, curve: int, first: float, last: float, v_first, v_last,
+             pcurves: Sequence[Tuple[int, int]] = (), seams: Sequence[Tuple[int, int, int]] = ()):
+        """pcurves: (curve2d, surface) pairs; seams: (curve2d used FORWARD, curve2d used REVERSED, surface)."""
+        return self._add("Ed", (curve, first, last, v_first, v_last, tuple(pcurves), tuple(seams)))
+
+    def wire(self, edges: Sequence[Tuple[Tuple[str, int], bool]], closed=True):
+        return self._add("Wi", (tuple(edges), closed))
+
+    def face(self, surface: int, wire):
+        return self._add("Fa", (surface, wire))
+
+    def shell(self, faces: Sequence[Tuple[Tuple[str, int], bool]], closed: bool):
+        return self._add("Sh", (tuple(faces), closed))
+
+    def solid(self, shell):
+        return self._add("So", shell)
+
+    def compound(self, children):
+        return self._add("Co", tuple(children))
+
+    # ---- output -------------------------------------------------------------
+    def text(self, root) -> str:
+        counts = [len(self.shapes[k]) for k in _KINDS]
+        total = sum(counts)
+        offset = {}
+        pos = 0
+        for k, c in zip(_KINDS, counts):
+            offset[k] = pos
+            pos += c
+
+        def ref(handle, forward=True):
+            kind, i = handle
+            return f"{'+' if forward else '-'}{total - offset[kind] - i} 0"
+
+        out = ["\nCASCADE Topology V1, (c) Matra-Datavision\nLocations 0\n"]
+        out.append(f"Curve2ds {len(self.curves2d)}\n")
+        out.extend(self.curves2d)
+        out.append(f"Curves {len(self.curves3d)}\n")
+        out.extend(self.curves3d)
+        out.append("Polygon3D 0\nPolygonOnTriangulations 0\n")
+        out.append(f"Surfaces {len(self.surfaces)}\n")
+        out.extend(self.surfaces)
+        out.append("Triangulations 0\n\n")
+        out.append(f"TShapes {total}\n")
+        t = f"{TOL!r}"
+        for xyz in self.shapes["Ve"]:
+            out.append(f"Ve\n{t}\n{xyz}\n0 0\n\n0101101\n*\n")
+        for curve, first, last, v0, v1, pcs, seams in self.shapes["Ed"]:
+            rng = f"{first!r} {last!r}"
+            lines = [f"Ed\n {t} 1 1 0\n1  {curve} 0 {rng}\n"]
+            for pc, surf in pcs:
+                lines.append(f"2  {pc} {surf} 0 {rng}\n")
+            for pcf, pcr, surf in seams:
+                lines.append(f"3  {pcf} {pcr}C0 {surf} 0 {rng}\n")
+            lines.append(f"0\n\n0101000\n{ref(v0, True)} {ref(v1, False)} *\n")
+            out.append("".join(lines))
+        for edges, closed in self.shapes["Wi"]:
+            body = " ".join(ref(e, fwd) for e, fwd in edges)
+            out.append(f"Wi\n\n0101{int(closed)}00\n{body} *\n")
+        for surf, wire in self.shapes["Fa"]:
+            out.append(f"Fa\n0  {t} {surf} 0\n\n0101000\n{ref(wire)} *\n")
+        for faces, closed in self.shapes["Sh"]:
+            body = " ".join(ref(f, fwd) for f, fwd in faces)
+            out.append(f"Sh\n\n0101{int(closed)}00\n{body} *\n")
+        for shell in self.shapes["So"]:
+            out.append(f"So\n\n0100000\n{ref(shell)} *\n")
+        for children in self.shapes["Co"]:
+            body = " ".join(ref(c) for c in children)
+            out.append(f"Co\n\n0100000\n{body} *\n")
+        out.append(f"\n{ref(root)} \n")
+        return "".join(out)

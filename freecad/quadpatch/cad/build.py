@@ -1,0 +1,184 @@
+"""build_shape(): a Decomposition -> one FreeCAD shape with shared edges, plus its report.
+
+The geometry and topology are decided in numpy (:mod:`topology`); FreeCAD is
+only asked to read the result and to measure it, so the measurements in the
+report are OpenCASCADE's, not our own opinion of what we built.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+
+from ..core.model import Decomposition, MeshError
+from ..fcenv import load_part
+from .topology import Assembly, assemble
+
+#: At most this many vertex / edge samples are measured with OpenCASCADE for the report.
+MAX_CHECKS = 200_000
+
+
+@dataclass
+class BuildResult:
+    """shape: Part.Solid, Part.Shell or Part.Compound; face_patch: patch index per shape face (-1: triangle)."""
+
+    shape: object
+    face_patch: List[int]
+    report: Dict
+    face_triangle: List[int] = field(default_factory=list)
+
+
+def _typed(Part, shape):
+    kind = shape.ShapeType
+    if kind == "Solid":
+        return shape.Solids[0]
+    if kind == "Shell":
+        return shape.Shells[0]
+    if kind == "Compound":
+        return Part.Compound(shape.childShapes())
+    return shape
+
+
+def shape_from_brep_text(text: str):
+    """OpenCASCADE's reader applied to BRep text (what build_shape uses)."""
+    Part = load_part()
+    shape = Part.Shape()
+    shape.importBrepFromString(text)
+    if shape.isNull():
+        raise RuntimeError("OpenCASCADE could not read the generated BRep text")
+    return _typed(Part, shape)
+
+
+def _vertex_distance(faces, face_patch, dec, asm: Assembly, limit):
+    """Largest distance of a patch's grid vertex from its face's surface, by OCC evaluation."""
+    worst = 0.0
+    count = 0
+    V = asm.nets and dec.vertices
+    jobs = []
+    for fi, p in enumerate(face_patch):
+        if p >= 0:
+            jobs.append((fi, p))
+    total = sum(dec.patches[p].grid.size for _, p in jobs)
+    step = max(1, math.ceil(total / max(1, limit)))
+    k = 0
+    for fi, p in jobs:
+        g = np.asarray(dec.patches[p].grid)
+        surf = faces[fi].Surface
+        m, n = g.shape[0] - 1, g.shape[1] - 1
+        for i in range(m + 1):
+            for j in range(n + 1):
+                if k % step == 0:
+                    q = surf.value(float(i), float(j))
+                    x = dec.vertices[g[i, j]]
+                    d = math.sqrt((q.x - x[0]) ** 2 + (q.y - x[1]) ** 2 + (q.z - x[2]) ** 2)
+                    worst = max(worst, d)
+                    count += 1
+                k += 1
+    return worst, count
+
+
+def _edge_gap(shape, faces, limit):
+    """Largest distance between neighbouring faces along their shared edges, by OCC evaluation.
+
+    For every shared edge (sampled down to ``limit`` edges) both faces'
+    surfaces are evaluated at the edge's pcurve points at the middle of each
+    span and compared with each other and with the edge's 3D curve.
+    """
+    worst = 0.0
+    count = 0
+    edges = shape.Edges
+    step = max(1, math.ceil(len(edges) / max(1, limit)))
+    anc = None
+    for ei in range(0, len(edges), step):
+        e = edges[ei]
+        pts = []
+        k = e.LastParameter - e.FirstParameter
+        t = e.FirstParameter + 0.5 * min(1.0, k)
+        for idx in range(1, 3):
+            try:
+                c2, surf, _pl, _a, _b = e.curveOnSurface(idx - 1)
+            except Exception:
+                break
+            uv = c2.value(t)
+            pts.append(surf.value(uv.x, uv.y))
+        if len(pts) < 2:
+            continue
+        p3 = e.valueAt(t)
+        d = max((pts[0] - pts[1]).Length, (pts[0] - p3).Length, (pts[1] - p3).Length)
+        worst = max(worst, d)
+        count += 1
+    return worst, count
+
+
+def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
+                progress: Optional[Callable[[str, float], None]] = None,
+                check: bool = True) -> BuildResult:
+    """One face per patch (and per leftover triangle), joined on shared edges.
+
+    Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
+    than one component gives a ``Part.Compound``.  Raises MeshError for bad
+    input (degree other than 1 or 3, malformed patches, nothing to build).
+    ``check=False`` skips the OpenCASCADE measurements (validity, distances),
+    which on big meshes cost about as much as the build.
+    """
+    def tell(stage, frac):
+        if progress is not None:
+            progress(stage, frac)
+
+    if not isinstance(decomposition, Decomposition):
+        raise MeshError("build_shape needs a Decomposition from freecad.quadpatch.core.decompose")
+    seconds = {}
+    t0 = time.perf_counter()
+    tell("geometry", 0.0)
+    asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles)
+    seconds["geometry"] = time.perf_counter() - t0
+    tell("geometry", 1.0)
+
+    t0 = time.perf_counter()
+    tell("brep", 0.0)
+    shape = shape_from_brep_text(asm.text)
+    seconds["brep"] = time.perf_counter() - t0
+    tell("brep", 1.0)
+
+    report = {
+        "degree": degree,
+        "patches": len(decomposition.patches),
+        "triangle_faces": sum(1 for p in asm.face_patch if p < 0),
+        "skipped_triangles": len(asm.skipped_triangles),
+        "segments": asm.segments,
+        "free_edges": asm.free_segments,
+        "free_mesh_edges": asm.free_mesh_edges,
+        "nonmanifold_edges": asm.nonmanifold_segments,
+        "inconsistent_edges": asm.inconsistent_segments,
+        "mesh_volume": asm.mesh_volume,
+        "bbox_diagonal": asm.bbox_diagonal,
+        "sewing_fallback": None,
+        "max_gap": 0.0,
+    }
+    t0 = time.perf_counter()
+    tell("check", 0.0)
+    faces = shape.Faces
+    report["faces"] = len(faces)
+    shells = shape.Shells
+    report["shells"] = len(shells)
+    report["solids"] = len(shape.Solids)
+    report["closed"] = bool(shells) and all(s.isClosed() for s in shells) and all(c["closed"] for c in asm.components)
+    volume = float(sum(s.Volume for s in shape.Solids)) if shape.Solids else 0.0
+    report["volume"] = volume
+    mv = asm.mesh_volume
+    report["volume_error"] = abs(volume - mv) / mv if (shape.Solids and mv > 0) else None
+    if check:
+        report["valid"] = bool(shape.isValid())
+        report["max_vertex_distance"], report["vertex_samples"] = _vertex_distance(
+            faces, asm.face_patch, decomposition, asm, MAX_CHECKS)
+        report["max_gap"], report["gap_samples"] = _edge_gap(shape, faces, MAX_CHECKS)
+    else:
+        report["valid"] = None
+        report["max_vertex_distance"] = None
+    seconds["check"] = time.perf_counter() - t0
+    tell("check", 1.0)
+    report["seconds"] = seconds
+    return BuildResult(shape=shape, face_patch=asm.face_patch, report=report, face_triangle=asm.face_triangle)

@@ -1,0 +1,169 @@
+"""One canonical cubic Bezier per mesh edge, computed once from global mesh data.
+
+Why: two faces that meet must see bit-identical boundary curves.  Every patch
+side and every leftover triangle side is a sequence of whole mesh edges, so if
+each mesh edge owns exactly one curve (control points stored for the direction
+lower vertex index -> higher vertex index and only ever reversed, never
+recomputed) then every join, T-junctions included, is exact by construction.
+
+numpy only: this module never imports FreeCAD.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Edges whose two triangles bend by more than this (radians) are creases and stay straight.
+CREASE_ANGLE = math.radians(30.0)
+#: An end tangent further than this from the chord is distrusted and the edge stays straight.
+MAX_TANGENT_ANGLE = math.radians(60.0)
+
+
+@dataclass
+class MeshEdges:
+    """Undirected edges of a triangle mesh with their canonical curves.
+
+    keys:     sorted int64 ``lo * n_vertices + hi`` (lo < hi), one per edge.
+    ends:     (E, 2) vertex indices (lo, hi).
+    tri_count:(E,) number of triangles using the edge.
+    straight: (E,) True where the edge's curve is the straight segment.
+    inner:    (E, 2, 3) the two inner Bezier control points, the first next to ``lo``.
+    """
+
+    n_vertices: int
+    keys: np.ndarray
+    ends: np.ndarray
+    tri_count: np.ndarray
+    straight: np.ndarray
+    inner: np.ndarray
+
+    def lookup(self, a, b) -> np.ndarray:
+        """Edge indices of the vertex pairs (a, b) in either order; ValueError if one is no mesh edge."""
+        a = np.asarray(a, dtype=np.int64)
+        b = np.asarray(b, dtype=np.int64)
+        key = np.minimum(a, b) * self.n_vertices + np.maximum(a, b)
+        idx = np.searchsorted(self.keys, key)
+        idx = np.minimum(idx, len(self.keys) - 1)
+        bad = self.keys[idx] != key if len(self.keys) else np.ones(key.shape, bool)
+        if np.any(bad):
+            k = int(np.flatnonzero(np.ravel(bad))[0])
+            raise ValueError(
+                f"vertices {int(np.ravel(a)[k])} and {int(np.ravel(b)[k])} are joined in a patch grid "
+                "but are no edge of the mesh"
+            )
+        return idx
+
+    def controls(self, a, b) -> np.ndarray:
+        """(..., 2, 3) inner control points of the edge curves running from a to b."""
+        a = np.asarray(a, dtype=np.int64)
+        idx = self.lookup(a, b)
+        inner = self.inner[idx]
+        flip = a > np.asarray(b, dtype=np.int64)
+        return np.where(flip[..., None, None], inner[..., ::-1, :], inner)
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
+                     crease_angle=CREASE_ANGLE) -> MeshEdges:
+    """Canonical curve of every mesh edge.
+
+    straight_triangles: triangle indices whose edges must be straight (the
+    leftover triangles become planar faces, so their sides must be lines).
+    With degree 1 every edge is straight.
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    T = np.asarray(triangles, dtype=np.int64)
+    nv = len(V)
+    half = T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    lo = np.minimum(half[:, 0], half[:, 1])
+    hi = np.maximum(half[:, 0], half[:, 1])
+    hkey = lo * nv + hi
+    keys, inv, counts = np.unique(hkey, return_inverse=True, return_counts=True)
+    ends = np.stack([keys // nv, keys % nv], axis=1)
+    E = len(keys)
+    d = V[ends[:, 1]] - V[ends[:, 0]]
+    straight = counts != 2
+    if degree == 1 or E == 0:
+        straight = np.ones(E, bool)
+
+    tri_of_half = np.arange(len(half)) // 3
+    fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]])  # 2 * area * unit normal
+    un = _unit(fn)
+
+    if straight_triangles is not None and len(straight_triangles):
+        mark = np.zeros(len(T), bool)
+        mark[np.asarray(straight_triangles, dtype=np.int64)] = True
+        hit = np.zeros(E, bool)
+        np.logical_or.at(hit, inv, mark[tri_of_half])
+        straight |= hit
+
+    # Normal of each edge: its triangles' unit normals, the second one aligned
+    # with the first (so that the result does not depend on the mesh's orientation).
+    order = np.argsort(inv, kind="stable")
+    first = np.full(E, -1, np.int64)
+    second = np.full(E, -1, np.int64)
+    starts = np.searchsorted(inv[order], np.arange(E))
+    first[:] = order[starts]
+    has2 = counts >= 2
+    second[has2] = order[starts[has2] + 1]
+    n_e = un[tri_of_half[first]].copy()
+    if np.any(has2):
+        h1 = half[first[has2]]
+        h2 = half[second[has2]]
+        consistent = h1[:, 0] != h2[:, 0]  # opposite directions <=> consistently oriented
+        sgn = np.where(consistent, 1.0, -1.0)
+        n2 = un[tri_of_half[second[has2]]] * sgn[:, None]
+        cosang = np.einsum("ij,ij->i", n_e[has2], n2)
+        crease = cosang < math.cos(crease_angle)
+        idx2 = np.flatnonzero(has2)
+        straight[idx2[crease]] = True
+        n_e[has2] = n_e[has2] + n2
+    n_e = _unit(n_e)
+
+    inner = np.empty((E, 2, 3))
+    inner[:, 0] = V[ends[:, 0]] + d / 3.0
+    inner[:, 1] = V[ends[:, 1]] - d / 3.0
+    curved = np.flatnonzero(~straight)
+    if len(curved):
+        # Crease-aware normal at each end of each curved edge: the area-weighted
+        # normals of the end vertex's triangles that face the way the edge does.
+        vt = T.ravel()
+        vorder = np.argsort(vt, kind="stable")
+        vtri = vorder // 3
+        vstart = np.concatenate([[0], np.cumsum(np.bincount(vt, minlength=nv))])
+        end_v = ends[curved].T.ravel()  # all lo ends, then all hi ends
+        end_n = np.concatenate([n_e[curved], n_e[curved]])
+        deg = vstart[end_v + 1] - vstart[end_v]
+        rep = np.repeat(np.arange(len(end_v)), deg)
+        offs = np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg)
+        tri = vtri[vstart[end_v][rep] + offs]
+        dots = np.einsum("ij,ij->i", un[tri], end_n[rep])
+        w = np.where(np.abs(dots) >= math.cos(crease_angle), np.sign(dots), 0.0)
+        acc = np.zeros((len(end_v), 3))
+        for c in range(3):
+            acc[:, c] = np.bincount(rep, weights=w * fn[tri, c], minlength=len(end_v))
+        nrm = _unit(acc)
+        k = len(curved)
+        dd = np.concatenate([d[curved], d[curved]])
+        t = dd - np.einsum("ij,ij->i", dd, nrm)[:, None] * nrm
+        tl = np.linalg.norm(t, axis=1)
+        dl = np.linalg.norm(dd, axis=1)
+        ok = (tl > 0) & (dl > 0)
+        cos_t = np.divide(np.einsum("ij,ij->i", t, dd), tl * dl, out=np.zeros_like(tl), where=ok)
+        ok &= cos_t >= math.cos(MAX_TANGENT_ANGLE)
+        ok = ok[:k] & ok[k:]
+        tu = np.divide(t, tl[:, None], out=np.zeros_like(t), where=tl[:, None] > 0)
+        good = curved[ok]
+        lo_v = V[ends[good, 0]]
+        hi_v = V[ends[good, 1]]
+        length = np.linalg.norm(d[good], axis=1)[:, None] / 3.0
+        inner[good, 0] = lo_v + length * tu[:k][ok]
+        inner[good, 1] = hi_v - length * tu[k:][ok]
+        straight[curved[~ok]] = True
+    return MeshEdges(nv, keys, ends, counts, straight, inner)

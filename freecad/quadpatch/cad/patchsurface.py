@@ -1,0 +1,116 @@
+"""Control nets of the patch surfaces, in numpy.
+
+A patch with an (m+1) x (n+1) vertex grid becomes one B-spline surface with
+knots 0..m in u (grid rows) and 0..n in v (grid columns).  Degree 3: every knot
+has multiplicity 3, so each grid cell is its own bicubic Bezier, each grid
+vertex is a pole (the surface passes through it exactly), and each cell side is
+the canonical curve of its mesh edge (see :mod:`edgecurves`): neighbouring
+faces share their boundaries bit for bit.  Degree 1: the bilinear net of the
+grid itself.
+
+A periodic axis drops its repeated last row of poles and is marked periodic,
+so tubes and tori close without a crack.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List
+
+import numpy as np
+
+from .edgecurves import MeshEdges
+
+
+@dataclass
+class SurfaceNet:
+    degree: int
+    poles: np.ndarray          # (nu, nv, 3)
+    umults: List[int]
+    vmults: List[int]
+    uknots: List[float]
+    vknots: List[float]
+    uperiodic: bool
+    vperiodic: bool
+
+
+def _mults(cells, degree, periodic):
+    if periodic:
+        return [degree] * (cells + 1)
+    return [degree + 1] + [degree] * (cells - 1) + [degree + 1]
+
+
+def patch_net(grid, vertices, edges: MeshEdges, degree=3, periodic=(False, False)) -> SurfaceNet:
+    """The control net of one patch (see the module docstring)."""
+    g = np.asarray(grid, dtype=np.int64)
+    m, n = g.shape[0] - 1, g.shape[1] - 1
+    V = vertices
+    if degree == 1:
+        P = V[g]
+    else:
+        P = np.empty((3 * m + 1, 3 * n + 1, 3))
+        P[::3, ::3] = V[g]
+        cu = edges.controls(g[:-1, :], g[1:, :])          # (m, n+1, 2, 3) along u
+        P[1::3, ::3] = cu[:, :, 0]
+        P[2::3, ::3] = cu[:, :, 1]
+        cv = edges.controls(g[:, :-1], g[:, 1:])          # (m+1, n, 2, 3) along v
+        P[::3, 1::3] = cv[:, :, 0]
+        P[::3, 2::3] = cv[:, :, 1]
+        # Interior (twist) points: the parallelogram rule at each cell corner,
+        # i.e. zero twist, which keeps every cell inside its boundary's hull.
+        c00 = P[0:-1:3, 0:-1:3]
+        c10 = P[3::3, 0:-1:3]
+        c01 = P[0:-1:3, 3::3]
+        c11 = P[3::3, 3::3]
+        P[1::3, 1::3] = P[1::3, 0:-1:3] + P[0:-1:3, 1::3] - c00
+        P[2::3, 1::3] = P[2::3, 0:-1:3] + P[3::3, 1::3] - c10
+        P[1::3, 2::3] = P[1::3, 3::3] + P[0:-1:3, 2::3] - c01
+        P[2::3, 2::3] = P[2::3, 3::3] + P[3::3, 2::3] - c11
+    pu, pv = bool(periodic[0]), bool(periodic[1])
+    if pu:
+        P = P[:-1]
+    if pv:
+        P = P[:, :-1]
+    return SurfaceNet(
+        degree=degree,
+        poles=P,
+        umults=_mults(m, degree, pu),
+        vmults=_mults(n, degree, pv),
+        uknots=[float(i) for i in range(m + 1)],
+        vknots=[float(j) for j in range(n + 1)],
+        uperiodic=pu,
+        vperiodic=pv,
+    )
+
+
+def evaluate_net(net: SurfaceNet, u, v) -> np.ndarray:
+    """Points of the surface at integer-or-not (u, v) in numpy (for reports and tests).
+
+    Only for non-rational Bezier-stitched nets (multiplicity == degree), which is
+    all this module makes.
+    """
+    p = net.degree
+    P = net.poles
+    if net.uperiodic:
+        P = np.concatenate([P, P[:1]], axis=0)
+    if net.vperiodic:
+        P = np.concatenate([P, P[:, :1]], axis=1)
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    m = (P.shape[0] - 1) // p
+    n = (P.shape[1] - 1) // p
+    iu = np.clip(np.floor(u).astype(np.int64), 0, m - 1)
+    iv = np.clip(np.floor(v).astype(np.int64), 0, n - 1)
+    s = u - iu
+    t = v - iv
+    bs = _bernstein(p, s)
+    bt = _bernstein(p, t)
+    out = np.zeros(u.shape + (3,))
+    for a in range(p + 1):
+        for b in range(p + 1):
+            out += (bs[a] * bt[b])[..., None] * P[iu * p + a, iv * p + b]
+    return out
+
+
+def _bernstein(p, s):
+    from math import comb
+    return [comb(p, k) * s ** k * (1 - s) ** (p - k) for k in range(p + 1)]
