@@ -1,22 +1,25 @@
 """Direct decomposition: rectangles grown on the triangle mesh itself.
 
 The paper fixes the triangle pairing first (areas) and only then looks for
-grids in the quad mesh it happened to make; every irregular quad vertex the
+grids in the quad mesh it happened to make; every irregular quad vertex that
 pairing created splits a polygon.  Here (the paper's own "future work") a
 patch starts from the best free quad and grows one whole row or column at a
-time, and the pairing of each new row is *chosen* for the grid: for every
-edge of the side being extended, the triangle across it can pair with either
-of its two other neighbours, and a two-state dynamic programme along the side
-picks the consistent choice of least total Q.  Rows that would reuse a vertex
-of the patch, use a taken triangle, or contain a quad with Q > q_max are
-refused; a row whose far side is the patch's opposite side closes the patch
-into a tube (or, both ways, a torus).
+time, and the pairing of each new row is *chosen* for the grid: the triangle
+across each edge of the side can pair with either of its two other
+neighbours, and a two-state dynamic programme along the side picks the
+consistent choice of least total Q.  A row that would reuse a vertex of the
+patch, take a used triangle, or hold a quad with Q > q_max is refused; a row
+whose far side is the patch's opposite side closes the patch into a tube (or,
+both ways, a torus).
+
+Small patches grow on the side whose new row has the best mean Q; big ones
+take their sides in turn, so that growth costs O(cells), not O(cells x
+perimeter).
 """
 from __future__ import annotations
 
 import math
-from heapq import heappop, heappush
-from typing import List, Optional, Tuple
+from typing import List
 
 import numpy as np
 
@@ -25,306 +28,278 @@ from .quality import Candidates
 from .topology import Topology
 
 INF = math.inf
-FRONTIER = False
-LOOKAHEAD = 1
+# Above this many grid rows + columns, sides are taken in turn.
 ROUND_ROBIN_ABOVE = 48
+TOP, RIGHT, BOTTOM, LEFT = range(4)
 
 
-class Grower:
-    mode = 'q'
-
-    def __init__(self, topo: Topology, cand: Candidates):
-        m = len(topo.tri)
-        self.T = topo.tri.tolist()
-        self.NB = topo.nbr.tolist()
-        qual = np.full((m, 3), INF)
-        qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
-        qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
-        self.Q = qual.tolist()
-        self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
-        # vertex -> triangles around it (CSR), for finding the triangle on an edge.
-        flat = topo.tri.reshape(-1)
-        order = np.argsort(flat, kind="stable")
-        self.VS = np.searchsorted(flat[order], np.arange(len(topo.points) + 1)).tolist()
-        self.VT = (order // 3).tolist()
-
-    # ------------------------------------------------------------------ rows
-    def _outer(self, u, v, inside):
-        """(triangle, local edge) of the free triangle on edge u-v outside the patch."""
-        T, VS, VT, used = self.T, self.VS, self.VT, self.used
-        for i in range(VS[u], VS[u + 1]):
-            t = VT[i]
-            if used[t] or t in inside:
-                continue
-            tv = T[t]
-            if v in tv:
-                iu = tv.index(u)
-                iv = tv.index(v)
-                k = iu if (iu + 1) % 3 == iv else iv
-                # Only manifold edges: the triangle across must be the patch's.
-                if self.NB[t][k] < 0:
-                    return None
-                return t, k
-        return None
-
-    def extend(self, side: List[int], cells_in: set, closed: bool):
-        """Best new row across side (vertex list), or None.
-
-        Returns (w, pairs, q): new vertex list (same length), the triangle pair
-        of each new cell, and the total Q.
-        """
-        T, NB, Q, used = self.T, self.NB, self.Q, self.used
-        k = len(side) - 1
-        opts = []   # per cell: list of (w_left, w_right, t, t2, q)
-        for i in range(k):
-            u, v = side[i], side[i + 1]
-            hit = self._outer(u, v, cells_in)
-            if hit is None:
-                return None
-            t, e = hit
-            tv = T[t]
-            x = tv[(e + 2) % 3]
-            here = []
-            # Edge e of t is u-v (some direction); the other two edges are x-u and v-x.
-            for e2 in ((e + 1) % 3, (e + 2) % 3):
-                q = Q[t][e2]
-                if q == INF:
-                    continue
-                t2 = NB[t][e2]
-                if t2 < 0 or used[t2] or t2 in cells_in:
-                    continue
-                a, b = tv[e2], tv[(e2 + 1) % 3]
-                y = [p for p in T[t2] if p != a and p != b][0]
-                if u in (a, b):       # t2 hangs on edge x-u: cell is u, v, x, y
-                    here.append((y, x, t, t2, q))
-                else:                 # t2 hangs on edge v-x: cell is u, v, y, x
-                    here.append((x, y, t, t2, q))
-            if not here:
-                return None
-            opts.append(here)
-        # Two-state DP along the side: consecutive cells must agree on the
-        # vertex between them.
-        best = [(o[4], None) for o in opts[0]]
-        back = [best]
-        for i in range(1, k):
-            cur = []
-            for o in opts[i]:
-                b = None
-                for s, prev in enumerate(opts[i - 1]):
-                    if back[-1][s][0] < INF and prev[1] == o[0] and prev[3] != o[2] and prev[2] != o[3] \
-                            and prev[3] != o[3]:
-                        c = back[-1][s][0] + o[4]
-                        if b is None or c < b[0]:
-                            b = (c, s)
-                cur.append(b if b is not None else (INF, None))
-            back.append(cur)
-        end = min(range(len(back[-1])), key=lambda s: back[-1][s][0])
-        total = back[-1][end][0]
-        if total == INF:
-            return None
-        path = [end]
-        for i in range(k - 1, 0, -1):
-            path.append(back[i][path[-1]][1])
-        path.reverse()
-        chosen = [opts[i][s] for i, s in enumerate(path)]
-        w = [chosen[0][0]] + [c[1] for c in chosen]
-        pairs = [(c[2], c[3]) for c in chosen]
-        if closed and w[0] != w[-1]:
-            return None
-        tris = [t for p in pairs for t in p]
-        if len(set(tris)) != len(tris):
-            return None
-        return w, pairs, total
-
-    # ------------------------------------------------------------------ patches
-    def seed(self, t0: int, t1: int, corners) -> "Growing":
-        a, d, b, c = corners
-        return Growing([[a, d], [c, b]], [[(t0, t1)]], [False, False])
-
-    def grow(self, p: "Growing") -> "Growing":
-        """Extend p row by row, round the four sides, until every side is blocked."""
-        grid, cells, periodic = p.grid, p.cells, p.periodic
-        inside = {t for row in cells for pair in row for t in pair}
-        verts = {x for row in grid for x in row}
-        for t in inside:
-            self.used[t] = 0
-        blocked = [periodic[0], periodic[1], periodic[0], periodic[1]]    # top, right, bottom, left
-        turn = 0
-        while True:
-            best = None
-            # Small patches pick the side whose new row has the best mean Q;
-            # big ones (where trying all four sides per row would make growth
-            # quadratic) take the sides in turn.
-            if len(grid) + len(grid[0]) > ROUND_ROBIN_ABOVE:
-                sides = [(turn + i) % 4 for i in range(4)]
-                turn = (turn + 1) % 4
-                first_fit = True
-            else:
-                sides = range(4)
-                first_fit = False
-            for side in sides:
-                if blocked[side]:
-                    continue
-                if side in (0, 2):
-                    line = grid[0] if side == 0 else grid[-1]
-                    closed = periodic[1]
-                    opposite = grid[-1] if side == 0 else grid[0]
-                else:
-                    col = 0 if side == 3 else len(grid[0]) - 1
-                    line = [row[col] for row in grid]
-                    closed = periodic[0]
-                    ocol = len(grid[0]) - 1 if side == 3 else 0
-                    opposite = [row[ocol] for row in grid]
-                got = self.extend(line, inside, closed)
-                if got is None:
-                    blocked[side] = True
-                    continue
-                w, pairs, total = got
-                core = w[:-1] if closed else w
-                wraps = w == opposite and (len(grid) if side in (0, 2) else len(grid[0])) >= 3
-                fresh = len(set(core)) == len(core) and not (set(core) & verts)
-                if not (wraps or fresh):
-                    blocked[side] = True
-                    continue
-                score = total / len(pairs) if self.mode == "q" else (-len(pairs) if self.mode == "long" else len(pairs))
-                if best is None or score < best[0]:
-                    best = (score, side, w, pairs, wraps, core)
-                if first_fit:
-                    break
-            if best is None:
-                break
-            _, side, w, pairs, wraps, core = best
-            for pr in pairs:
-                inside.update(pr)
-            if side == 0:
-                grid.insert(0, w)
-                cells.insert(0, pairs)
-            elif side == 2:
-                grid.append(w)
-                cells.append(pairs)
-            elif side == 3:
-                for row, x in zip(grid, w):
-                    row.insert(0, x)
-                for row, pr in zip(cells, pairs):
-                    row.insert(0, pr)
-            else:
-                for row, x in zip(grid, w):
-                    row.append(x)
-                for row, pr in zip(cells, pairs):
-                    row.append(pr)
-            if wraps:
-                axis = 0 if side in (0, 2) else 1
-                periodic[axis] = True
-                blocked[side] = True
-                blocked[(side + 2) % 4] = True
-            else:
-                verts.update(core)
-        for t in inside:
-            self.used[t] = 1
-        return p
-
-    def release(self, p: "Growing"):
-        for row in p.cells:
-            for a, b in row:
-                self.used[a] = 0
-                self.used[b] = 0
+def _edge_index(tv, p, q):
+    """Local index k of edge {p, q} in triangle tv (edge k = tv[k], tv[k+1])."""
+    for k in range(3):
+        a, b = tv[k], tv[(k + 1) % 3]
+        if (a == p and b == q) or (a == q and b == p):
+            return k
+    raise AssertionError("edge not in triangle")
 
 
 class Growing:
-    """A patch under construction: vertex rows, triangle pairs per cell."""
+    """A patch under construction.
 
-    __slots__ = ("grid", "cells", "periodic")
+    grid: rows of vertex ids; cells: rows of (t, t2) triangle pairs;
+    sides[s]: (triangle, local edge) inside the patch for each edge of side
+    s, in the order of the side's vertices (top and bottom left to right,
+    left and right top to bottom).
+    """
 
-    def __init__(self, grid, cells, periodic):
+    __slots__ = ("grid", "cells", "periodic", "sides")
+
+    def __init__(self, grid, cells, periodic, sides):
         self.grid = grid
         self.cells = cells
         self.periodic = periodic
+        self.sides = sides
 
     @property
     def quads(self):
         return len(self.cells) * len(self.cells[0])
 
+    def line(self, side):
+        g = self.grid
+        if side == TOP:
+            return g[0]
+        if side == BOTTOM:
+            return g[-1]
+        col = 0 if side == LEFT else len(g[0]) - 1
+        return [row[col] for row in g]
 
-def _seed_all(g: Grower, T0, T1, corners, out: list, tri_cands=None):
-    """Seed patches best quad first; with tri_cands, prefer the best quad
-    touching patches already made (so neighbours line up)."""
-    used = g.used
-    if tri_cands is None:
-        r = 0
-        n = len(T0)
+    def opposite(self, side):
+        return self.line((side + 2) % 4)
+
+
+class Grower:
+    def __init__(self, topo: Topology, cand: Candidates):
+        m = len(topo.tri)
+        # Flat lists indexed 3*t + k: far cheaper to build than nested lists.
+        self.T = topo.tri.ravel().tolist()
+        self.NB = topo.nbr.ravel().tolist()
+        qual = np.full((m, 3), INF)
+        qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
+        qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
+        self.Q = qual.ravel().tolist()
+        # OPP[t][k]: the vertex of the triangle across edge k that is not on it.
+        nb = topo.nbr
+        across = topo.tri[np.maximum(nb, 0)]                        # (m, 3, 3)
+        e0 = topo.tri
+        e1 = np.roll(topo.tri, -1, axis=1)
+        off = (across != e0[:, :, None]) & (across != e1[:, :, None])
+        opp = np.where(off.any(axis=2), across[np.arange(m)[:, None], np.arange(3)[None, :], off.argmax(axis=2)], -1)
+        self.OPP = np.where(nb >= 0, opp, -1).ravel().tolist()
+        self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
+
+    # ------------------------------------------------------------------ one row
+    def extend(self, tks, line, closed):
+        """Best new row across a side, or None.
+
+        tks: (triangle, local edge) inside the patch per side edge; line: the
+        side's vertices.  Returns (w, chosen, total Q) where w are the new
+        vertices (one per side vertex) and chosen holds per new cell
+        (w_left, w_right, t, t2, q).
+        """
+        T, NB, Q, OPP, used = self.T, self.NB, self.Q, self.OPP, self.used
+        k = len(tks)
+        opts = []
+        for i in range(k):
+            ti, ki = tks[i]
+            t = NB[3 * ti + ki]
+            if t < 0 or used[t]:
+                return None
+            b = 3 * t
+            e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
+            x = T[b + (e + 2) % 3]
+            fwd = T[b + e] == line[i]       # edge e runs u -> v inside t
+            here = []
+            e1 = b + (e + 1) % 3            # (v, x) if fwd else (u, x)
+            q = Q[e1]
+            if q < INF:
+                t2 = NB[e1]
+                if not used[t2]:
+                    y = OPP[e1]
+                    here.append((x, y, t, t2, q) if fwd else (y, x, t, t2, q))
+            e2 = b + (e + 2) % 3            # (x, u) if fwd else (x, v)
+            q = Q[e2]
+            if q < INF:
+                t2 = NB[e2]
+                if not used[t2]:
+                    y = OPP[e2]
+                    here.append((y, x, t, t2, q) if fwd else (x, y, t, t2, q))
+            if not here:
+                return None
+            opts.append(here)
+        # Two-state DP along the side: neighbouring cells share a new vertex.
+        cost = [o[4] for o in opts[0]]
+        back = [None]
+        for i in range(1, k):
+            prev = opts[i - 1]
+            ncost = []
+            nback = []
+            for o in opts[i]:
+                best = INF
+                arg = -1
+                for s in range(len(prev)):
+                    p = prev[s]
+                    c = cost[s]
+                    if c < best and p[1] == o[0] and p[3] != o[2] and p[2] != o[3] and p[3] != o[3]:
+                        best = c
+                        arg = s
+                ncost.append(best + o[4])
+                nback.append(arg)
+            cost = ncost
+            back.append(nback)
+        end = 0 if len(cost) == 1 or cost[0] <= cost[1] else 1
+        total = cost[end]
+        if total == INF:
+            return None
+        chosen = [None] * k
+        s = end
+        for i in range(k - 1, -1, -1):
+            chosen[i] = opts[i][s]
+            if i:
+                s = back[i][s]
+        w = [chosen[0][0]] + [c[1] for c in chosen]
+        if closed and w[0] != w[-1]:
+            return None
+        tris = [c[2] for c in chosen] + [c[3] for c in chosen]
+        if len(set(tris)) != len(tris):
+            return None
+        return w, chosen, total
+
+    def try_side(self, p: Growing, side, verts):
+        """(mean Q, w, chosen, wraps) for a new row across side, or None."""
+        closed = p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]
+        line = p.line(side)
+        got = self.extend(p.sides[side], line, closed)
+        if got is None:
+            return None
+        w, chosen, total = got
+        core = w[:-1] if closed else w
+        wraps = w == p.opposite(side) and (len(p.grid) if side in (TOP, BOTTOM) else len(p.grid[0])) >= 3
+        if not wraps and (len(set(core)) != len(core) or not verts.isdisjoint(core)):
+            return None
+        return total / len(chosen), w, chosen, wraps
+
+    def apply(self, p: Growing, side, w, chosen, wraps, verts):
+        T, used = self.T, self.used
+        line = p.line(side)
+        for c in chosen:
+            used[c[2]] = 1
+            used[c[3]] = 1
+        pairs = [(c[2], c[3]) for c in chosen]
+        # Inner (triangle, edge) of the new far side and of the two new side ends.
+        far = []
+        for c in chosen:
+            t2 = c[3]
+            far.append((t2, _edge_index(T[3 * t2:3 * t2 + 3], c[0], c[1])))
+
+        def end_edge(i, c, wv):
+            # edge line[i] - wv lies in t (if wv is t's apex) or in t2
+            t, t2 = c[2], c[3]
+            tri = t if wv in T[3 * t:3 * t + 3] else t2
+            return tri, _edge_index(T[3 * tri:3 * tri + 3], line[i], wv)
+
+        first = end_edge(0, chosen[0], w[0])
+        last = end_edge(len(line) - 1, chosen[-1], w[-1])
+        g, cells, sides = p.grid, p.cells, p.sides
+        if side == TOP:
+            g.insert(0, w)
+            cells.insert(0, pairs)
+            sides[TOP] = far
+            sides[LEFT].insert(0, first)
+            sides[RIGHT].insert(0, last)
+        elif side == BOTTOM:
+            g.append(w)
+            cells.append(pairs)
+            sides[BOTTOM] = far
+            sides[LEFT].append(first)
+            sides[RIGHT].append(last)
+        elif side == LEFT:
+            for row, x in zip(g, w):
+                row.insert(0, x)
+            for row, pr in zip(cells, pairs):
+                row.insert(0, pr)
+            sides[LEFT] = far
+            sides[TOP].insert(0, first)
+            sides[BOTTOM].insert(0, last)
+        else:
+            for row, x in zip(g, w):
+                row.append(x)
+            for row, pr in zip(cells, pairs):
+                row.append(pr)
+            sides[RIGHT] = far
+            sides[TOP].append(first)
+            sides[BOTTOM].append(last)
+        if wraps:
+            p.periodic[0 if side in (TOP, BOTTOM) else 1] = True
+        else:
+            verts.update(w[:-1] if (p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]) else w)
+
+    # ------------------------------------------------------------------ one patch
+    def seed(self, t0, t1, corners) -> Growing:
+        a, d, b, c = corners
+        T = self.T
+        self.used[t0] = 1
+        self.used[t1] = 1
+        v0, v1 = T[3 * t0:3 * t0 + 3], T[3 * t1:3 * t1 + 3]
+        sides = [[(t1, _edge_index(v1, a, d))], [(t1, _edge_index(v1, d, b))],
+                 [(t0, _edge_index(v0, c, b))], [(t0, _edge_index(v0, a, c))]]
+        return Growing([[a, d], [c, b]], [[(t0, t1)]], [False, False], sides)
+
+    def grow(self, p: Growing) -> Growing:
+        """Extend p row by row until no side can take another row."""
+        verts = {x for row in p.grid for x in row}
+        blocked = [False] * 4
+        turn = 0
         while True:
-            trial = []
-            k = r
-            while k < n and len(trial) < LOOKAHEAD:
-                a, b = T0[k], T1[k]
-                if not used[a] and not used[b]:
-                    trial.append(k)
-                k += 1
-            if not trial:
-                return
-            r = trial[0]
+            if p.periodic[0]:
+                blocked[TOP] = blocked[BOTTOM] = True
+            if p.periodic[1]:
+                blocked[LEFT] = blocked[RIGHT] = True
+            big = len(p.grid) + len(p.grid[0]) > ROUND_ROBIN_ABOVE
             best = None
-            for c in trial:
-                p = g.grow(g.seed(T0[c], T1[c], corners[c]))
-                g.release(p)
-                if best is None or p.quads > best[0]:
-                    best = (p.quads, c)
-            c = best[1]
-            out.append(g.grow(g.seed(T0[c], T1[c], corners[c])))
-        return
-    S, FR = tri_cands
-    NB = g.NB
-    heap = []
-    r = 0
-    n = len(T0)
-    while True:
-        pick = None
-        while heap:
-            c = heappop(heap)
-            if not used[T0[c]] and not used[T1[c]]:
-                pick = c
-                break
-        if pick is None:
-            while r < n and (used[T0[r]] or used[T1[r]]):
-                r += 1
-            if r == n:
-                return
-            pick = r
-        p = g.grow(g.seed(T0[pick], T1[pick], corners[pick]))
-        out.append(p)
-        for row in p.cells:
-            for pair in row:
-                for t in pair:
-                    for nb in NB[t]:
-                        if nb >= 0 and not used[nb]:
-                            for i in range(S[nb], S[nb + 1]):
-                                heappush(heap, FR[i])
+            for i in range(4):
+                side = (turn + i) % 4
+                if blocked[side]:
+                    continue
+                got = self.try_side(p, side, verts)
+                if got is None:
+                    blocked[side] = True
+                    continue
+                if best is None or got[0] < best[0]:
+                    best = got + (side,)
+                if big:
+                    break
+            if best is None:
+                return p
+            _, w, chosen, wraps, side = best
+            self.apply(p, side, w, chosen, wraps, verts)
+            if big:
+                turn = (side + 1) % 4
 
 
-def direct_patches(topo: Topology, cand: Candidates, rounds: int = 2, small: int = 3) -> List[Patch]:
-    """Grow patches from every free quad, best first; then dissolve the small
-    ones, let the others grow into what they freed, and seed again."""
+def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
+    """Grow a patch from every free quad, best quad first."""
     g = Grower(topo, cand)
+    used = g.used
     T0 = cand.t[:, 0].tolist()
     T1 = cand.t[:, 1].tolist()
     corners = cand.corners.tolist()
-    found: list = []
-    from .areas import triangle_candidates
-    start, fr, _ = triangle_candidates(cand, len(topo.tri))
-    tc = (start.tolist(), fr.tolist()) if FRONTIER else None
-    _seed_all(g, T0, T1, corners, found, tc)
-    for _ in range(rounds):
-        keep = [p for p in found if p.quads >= small]
-        for p in found:
-            if p.quads < small:
-                g.release(p)
-        keep.sort(key=lambda p: -p.quads)
-        found = [g.grow(p) for p in keep]
-        _seed_all(g, T0, T1, corners, found, tc)
     rep = topo.rep
     patches = []
-    for p in found:
-        gi = rep[np.array(p.grid, dtype=np.int64)]
-        tris = np.array(p.cells, dtype=np.int64).reshape(-1)
-        patches.append(Patch(grid=gi, triangles=tris, periodic=(p.periodic[0], p.periodic[1])))
+    for r in range(len(T0)):
+        a, b = T0[r], T1[r]
+        if used[a] or used[b]:
+            continue
+        p = g.grow(g.seed(a, b, corners[r]))
+        patches.append(Patch(grid=rep[np.array(p.grid, dtype=np.int64)],
+                             triangles=np.array(p.cells, dtype=np.int64).reshape(-1),
+                             periodic=(p.periodic[0], p.periodic[1])))
     return patches
