@@ -152,11 +152,12 @@ def test_greedy_is_not_optimal_on_the_fig9_case_and_min_is():
 
 
 def test_greedy_ties_go_to_the_first_corner_then_the_wider():
-    # Five 2-cell options of equal area; the first corner in row-major
-    # order wins and from it the horizontal domino beats the vertical one.
+    # Three dominoes tie; the one at the first corner in row-major order is
+    # taken (the vertical one at (0, 1) would leave two single cells).
     m = np.array([[1, 1, 0],
-                  [1, 1, 1]], dtype=bool)
-    assert greedy_rectangles(m) == [(0, 0, 2, 2), (1, 2, 1, 1)]
+                  [0, 1, 1]], dtype=bool)
+    assert greedy_rectangles(m) == [(0, 0, 1, 2), (1, 1, 1, 2)]
+    # Same corner, same area: the wider one.
     m = np.array([[1, 1],
                   [1, 0]], dtype=bool)
     assert greedy_rectangles(m) == [(0, 0, 1, 2), (1, 0, 1, 1)]
