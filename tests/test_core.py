@@ -15,11 +15,15 @@ SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[Healt
 
 # ----------------------------------------------------------------- known answers
 
+METHODS = ["paper", "improved"]
+
+
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("diagonals", ["random", "same", "alternate"])
-def test_paper_torus_is_one_periodic_patch(diagonals):
+def test_paper_torus_is_one_periodic_patch(diagonals, method):
     v, t = meshgen.torus(68, 69, diagonals=diagonals, seed=3)
     assert len(t) == 9384
-    dec = decompose(v, t)
+    dec = decompose(v, t, method=method)
     assert check_decomposition(v, t, dec) == 1.0
     assert len(dec.patches) == 1
     patch = dec.patches[0]
@@ -29,24 +33,26 @@ def test_paper_torus_is_one_periodic_patch(diagonals):
 
 def test_torus_without_periodic_patches_is_cut_open():
     v, t = meshgen.torus(20, 24, seed=1)
-    dec = decompose(v, t, periodic=False)
+    dec = decompose(v, t, periodic=False, method="paper")
     check_decomposition(v, t, dec)
     assert all(p.periodic == (False, False) for p in dec.patches)
     assert dec.stats["coverage"] < 1.0
 
 
-def test_open_tube_is_periodic_one_way():
+@pytest.mark.parametrize("method", METHODS)
+def test_open_tube_is_periodic_one_way(method):
     v, t = meshgen.cylinder(16, 10, seed=2)
-    dec = decompose(v, t)
+    dec = decompose(v, t, method=method)
     assert check_decomposition(v, t, dec) == 1.0
     assert len(dec.patches) == 1
     assert sum(dec.patches[0].periodic) == 1
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("diagonals", ["random", "same", "alternate"])
-def test_flat_grid_is_one_patch(diagonals):
+def test_flat_grid_is_one_patch(diagonals, method):
     v, t = meshgen.grid(9, 13, diagonals=diagonals, seed=5)
-    dec = decompose(v, t)
+    dec = decompose(v, t, method=method)
     assert check_decomposition(v, t, dec) == 1.0
     assert len(dec.patches) == 1
     assert sorted(dec.patches[0].shape) == [9, 13]
@@ -55,7 +61,7 @@ def test_flat_grid_is_one_patch(diagonals):
 
 def test_fig6_valence_3_and_5_split_the_area():
     v, t = meshgen.fig6()
-    dec = decompose(v, t)
+    dec = decompose(v, t, method="paper")
     check_decomposition(v, t, dec)
     s = dec.stats
     # One area, but no single grid can hold a lattice dislocation.
@@ -204,6 +210,9 @@ def test_progress_is_reported_per_stage():
     v, t = meshgen.grid(3, 3)
     seen = []
     decompose(v, t, progress=lambda stage, fraction: seen.append((stage, fraction)))
+    assert [s for s, _ in seen] == ["topology", "quality", "patches"]
+    seen.clear()
+    decompose(v, t, method="paper", progress=lambda stage, fraction: seen.append((stage, fraction)))
     assert [s for s, _ in seen] == ["topology", "quality", "areas", "labelling", "patches"]
     assert seen[-1][1] == 1.0 and all(a[1] < b[1] for a, b in zip(seen, seen[1:]))
 
@@ -214,49 +223,54 @@ diag = st.sampled_from(["random", "same", "alternate"])
 
 
 @SETTINGS
-@given(m=st.integers(1, 9), n=st.integers(1, 9), d=diag, seed=st.integers(0, 10_000),
+@given(method=st.sampled_from(METHODS), m=st.integers(1, 9), n=st.integers(1, 9), d=diag, seed=st.integers(0, 10_000),
        noise=st.floats(0, 0.3), shuffle=st.booleans())
-def test_property_grids(m, n, d, seed, noise, shuffle):
+def test_property_grids(m, n, d, seed, noise, shuffle, method):
     v, t = meshgen.grid(m, n, diagonals=d, seed=seed)
     v = meshgen.perturb(v, noise, seed=seed)
     if shuffle:
         v, t = meshgen.shuffle(v, t, seed=seed)
-    check_decomposition(v, t, decompose(v, t))
+    check_decomposition(v, t, decompose(v, t, method=method))
 
 
 @SETTINGS
-@given(kind=st.sampled_from(["saddle", "paraboloid", "wave"]), m=st.integers(2, 10), n=st.integers(2, 10),
+@given(method=st.sampled_from(METHODS), kind=st.sampled_from(["saddle", "paraboloid", "wave"]), m=st.integers(2, 10), n=st.integers(2, 10),
        seed=st.integers(0, 10_000), q_max=st.floats(0.2, 2 * math.pi), phi_min=st.floats(0, math.pi))
-def test_property_curved_with_any_thresholds(kind, m, n, seed, q_max, phi_min):
+def test_property_curved_with_any_thresholds(kind, m, n, seed, q_max, phi_min, method):
     v, t = meshgen.curved_grid(m, n, kind=kind, bend=1.0, seed=seed)
-    check_decomposition(v, t, decompose(v, t, q_max=q_max, phi_min=phi_min))
+    check_decomposition(v, t, decompose(v, t, q_max=q_max, phi_min=phi_min, method=method))
 
 
 @SETTINGS
-@given(m=st.integers(3, 14), n=st.integers(3, 14), seed=st.integers(0, 10_000), noise=st.floats(0, 0.15),
+@given(method=st.sampled_from(METHODS), m=st.integers(3, 14), n=st.integers(3, 14), seed=st.integers(0, 10_000), noise=st.floats(0, 0.15),
        drop=st.floats(0, 0.3), closed=st.sampled_from(["torus", "cylinder", "sphere"]))
-def test_property_closed_and_holed(m, n, seed, noise, drop, closed):
+def test_property_closed_and_holed(m, n, seed, noise, drop, closed, method):
     gen = {"torus": meshgen.torus, "cylinder": meshgen.cylinder, "sphere": meshgen.sphere_uv}[closed]
     v, t = gen(m, n, seed=seed)
     v = meshgen.perturb(v, noise, seed=seed)
     rng = np.random.default_rng(seed)
     t = t[rng.random(len(t)) >= drop] if len(t) > 4 else t
     v, t = meshgen.shuffle(v, t, seed=seed)
-    check_decomposition(v, t, decompose(v, t))
+    check_decomposition(v, t, decompose(v, t, method=method))
 
 
 @SETTINGS
-@given(n=st.integers(1, 40), seed=st.integers(0, 10_000))
-def test_property_random_soup(n, seed):
+@given(method=st.sampled_from(METHODS), n=st.integers(1, 40), seed=st.integers(0, 10_000))
+def test_property_random_soup(n, seed, method):
     # Arbitrary triangles over few vertices: non-manifold edges, duplicates, folds.
     rng = np.random.default_rng(seed)
     v = rng.integers(0, 3, size=(8, 3)).astype(float)
     t = rng.integers(0, 8, size=(n, 3))
-    check_decomposition(v, t, decompose(v, t, q_max=2 * math.pi, phi_min=0.0))
+    check_decomposition(v, t, decompose(v, t, q_max=2 * math.pi, phi_min=0.0, method=method))
 
 
 def test_fandisk_real_mesh():
     v, t = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
-    dec = decompose(v, t)
-    assert check_decomposition(v, t, dec) > 0.95
-    assert dec.stats["patches"] < len(t) / 10
+    paper = decompose(v, t, method="paper")
+    improved = decompose(v, t)
+    assert improved.params.method == "improved"
+    assert check_decomposition(v, t, paper) > 0.95
+    assert check_decomposition(v, t, improved) >= paper.stats["coverage"]
+    # Fewer CAD faces and far fewer patches than the paper's method.
+    assert improved.stats["cad_faces"] < paper.stats["cad_faces"]
+    assert improved.stats["patches"] < paper.stats["patches"] / 2

@@ -42,7 +42,7 @@ class Params:
     phi_min: float = 5 * math.pi / 6
     min_polygon_quads: int = 2
     periodic: bool = True
-    method: str = "paper"
+    method: str = "improved"
 
     def validated(self) -> "Params":
         for name in ("q_max", "phi_min"):
