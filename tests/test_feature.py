@@ -71,6 +71,9 @@ def test_make_patches_builds_the_shape_and_results_from_the_mesh(layers, doc):
     assert obj.Status == "OK"
     assert len(obj.Shape.Faces) == 10 and list(obj.FacePatch) == [0, 1] + [-1] * 8
     assert topology(mesh) == before, "the source mesh must never be modified"
+    assert "Touched" not in obj.State and len(layers.CALLS) == 1
+    doc.recompute()
+    assert len(layers.CALLS) == 1, "an up-to-date feature must not be rebuilt"
     assert mesh.isValid() and "Touched" not in mesh.State
 
 

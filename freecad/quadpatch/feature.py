@@ -200,35 +200,49 @@ def _store(obj, shape, results, face_patch):
     obj.Shape = shape
 
 
-def _progress_reporter(label):
-    """progress(stage, fraction) callback on FreeCAD's progress bar, or None without one.
+class StageProgress:
+    """FreeCAD's progress bar for the layers' progress(stage, fraction) reports.
 
     Each stage gets its own indicator, so the status bar names what is being
-    done; in the GUI each step also keeps the window repainting.
+    done.  Must be driven from the main thread; ``show`` raises FreeCADAbort
+    when the user pressed Esc and confirmed.
     """
-    make = getattr(FreeCAD.Base, "ProgressIndicator", None)
-    if make is None:
-        return None, lambda: None
-    steps = 100
-    state = {"stage": None, "bar": None, "done": 0}
 
-    def stop():
-        if state["bar"] is not None:
-            state["bar"].stop()
-            state["bar"] = None
+    STEPS = 100
 
-    def progress(stage, fraction):
-        if stage != state["stage"]:
-            stop()
-            state["stage"], state["done"] = stage, 0
-            state["bar"] = make()
-            state["bar"].start(f"QuadPatch {label}: {stage}...", steps)
-        target = min(steps, max(0, int(float(fraction) * steps)))
-        while state["done"] < target:
-            state["bar"].next()
-            state["done"] += 1
+    def __init__(self, label):
+        self.label = label
+        self.stage, self.done, self.bar = None, 0, None
 
-    return progress, stop
+    def show(self, stage, fraction):
+        if stage is None:
+            return
+        if stage != self.stage:
+            self.close()
+            self.stage, self.done = stage, 0
+            self.bar = FreeCAD.Base.ProgressIndicator()
+            self.bar.start(f"QuadPatch {self.label}: {stage}...", self.STEPS)
+        target = min(self.STEPS, max(0, int(float(fraction) * self.STEPS)))
+        while self.done < target:
+            self.bar.next(True)
+            self.done += 1
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+
+def _run(compute, label):
+    """compute(progress) with a progress bar; in the GUI on a worker thread so the window stays live."""
+    bar = StageProgress(label)
+    try:
+        if FreeCAD.GuiUp:
+            from .gui.background import run_in_background
+            return run_in_background(compute, bar)
+        return compute(bar.show)
+    finally:
+        bar.close()
 
 
 def build(obj):
@@ -252,13 +266,14 @@ def build(obj):
                     min_polygon_quads=int(values["MinPolygonQuads"]), periodic=bool(values["Periodic"]),
                     method=str(values["Method"])).validated()
     vertices, triangles = mesh_to_arrays(source.Mesh)
-    progress, stop = _progress_reporter(obj.Label)
-    try:
+    degree, keep = int(values["Degree"]), bool(values["KeepTriangles"])
+
+    def compute(progress):
+        # Only numpy and new Part shapes in here: it may run on a worker thread.
         dec = decompose(vertices, triangles, params=params, progress=progress)
-        res = build_shape(dec, degree=int(values["Degree"]), keep_triangles=bool(values["KeepTriangles"]),
-                          progress=progress)
-    finally:
-        stop()
+        return dec, build_shape(dec, degree=degree, keep_triangles=keep, progress=progress)
+
+    dec, res = _run(compute, obj.Label)
     report = res.report
     total = len(dec.triangles)
     covered = total - len(dec.leftover_triangles)
@@ -302,7 +317,7 @@ def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):
             ViewProviderQuadPatch(obj.ViewObject)
             mesh_obj.ViewObject.Visibility = False
         if recompute:
-            obj.recompute()
+            doc.recompute([obj])       # obj.recompute() would leave it touched: built twice
             if not obj.isValid():      # an unexpected exception, already reported by FreeCAD
                 raise QuadPatchError(f"{mesh_obj.Label}: {obj.getStatusString()}")
             if obj.Status != "OK":

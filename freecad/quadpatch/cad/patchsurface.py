@@ -114,3 +114,47 @@ def evaluate_net(net: SurfaceNet, u, v) -> np.ndarray:
 def _bernstein(p, s):
     from math import comb
     return [comb(p, k) * s ** k * (1 - s) ** (p - k) for k in range(p + 1)]
+
+
+def _bernstein_d(p, s):
+    """Bernstein values and first derivatives of degree p at s."""
+    b = _bernstein(p, s)
+    lower = _bernstein(p - 1, s)
+    d = []
+    for k in range(p + 1):
+        left = lower[k - 1] if k >= 1 else 0.0
+        right = lower[k] if k <= p - 1 else 0.0
+        d.append(p * (left - right))
+    return b, d
+
+
+def net_flux_volume(net: SurfaceNet, order: int = 6) -> float:
+    """(1/3) * integral of x . (S_u x S_v) over the surface: its share of an enclosed volume.
+
+    Gauss-Legendre per Bezier cell, exact up to the quadrature order; used to
+    check OpenCASCADE's own volume and to report one that does not depend on
+    its integration settings.
+    """
+    p = net.degree
+    P = net.poles
+    if net.uperiodic:
+        P = np.concatenate([P, P[:1]], axis=0)
+    if net.vperiodic:
+        P = np.concatenate([P, P[:, :1]], axis=1)
+    m = (P.shape[0] - 1) // p
+    n = (P.shape[1] - 1) // p
+    x, w = np.polynomial.legendre.leggauss(order)
+    s = (x + 1) / 2
+    w = w / 2
+    bs, ds = _bernstein_d(p, s)
+    B = np.array(bs)   # (p+1, q)
+    D = np.array(ds)
+    # cells: (m, n, p+1, p+1, 3)
+    iu = (np.arange(m)[:, None] * p + np.arange(p + 1)[None, :])
+    iv = (np.arange(n)[:, None] * p + np.arange(p + 1)[None, :])
+    C = P[iu[:, None, :, None], iv[None, :, None, :]]
+    S = np.einsum("aq,br,mnabk->mnqrk", B, B, C)
+    Su = np.einsum("aq,br,mnabk->mnqrk", D, B, C)
+    Sv = np.einsum("aq,br,mnabk->mnqrk", B, D, C)
+    f = np.einsum("mnqrk,mnqrk->mnqr", S, np.cross(Su, Sv))
+    return float(np.einsum("mnqr,q,r->", f, w, w) / 3.0)

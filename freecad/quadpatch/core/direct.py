@@ -291,14 +291,14 @@ def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
     used = g.used
     T0 = cand.t[:, 0].tolist()
     T1 = cand.t[:, 1].tolist()
-    corners = cand.corners.tolist()
+    corners = cand.corners.ravel().tolist()
     rep = topo.rep
     patches = []
     for r in range(len(T0)):
         a, b = T0[r], T1[r]
         if used[a] or used[b]:
             continue
-        p = g.grow(g.seed(a, b, corners[r]))
+        p = g.grow(g.seed(a, b, corners[4 * r:4 * r + 4]))
         patches.append(Patch(grid=rep[np.array(p.grid, dtype=np.int64)],
                              triangles=np.array(p.cells, dtype=np.int64).reshape(-1),
                              periodic=(p.periodic[0], p.periodic[1])))

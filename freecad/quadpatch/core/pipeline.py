@@ -10,7 +10,6 @@ import numpy as np
 from . import dissect
 from .areas import grow_areas
 from .direct import direct_patches
-from .merge import merge_patches
 from .labelling import label_areas, quad_sides
 from .model import Decomposition, MeshError, Params
 from .patches import polygon_patches
@@ -66,7 +65,7 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
     lap("quality", 0.25)
 
     if p.method == "improved":
-        patches = merge_patches(direct_patches(topo, cand))
+        patches = direct_patches(topo, cand)
         lap("patches", 1.0)
         extra = {}
     else:
