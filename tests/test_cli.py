@@ -1,6 +1,7 @@
 """The command line as a user runs it: a subprocess of Debian's python3."""
 import json
 import os
+import struct
 import subprocess
 import sys
 
@@ -72,24 +73,69 @@ def test_reports_are_byte_identical_across_runs(tmp_path, torus_obj):
     assert ja == jb
 
 
-@pytest.mark.parametrize("content, words", [
-    (None, "no such file"),
-    (b"", "empty"),
-    (b"this is not a mesh\n", "no triangles could be read"),
-    (b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n", "no triangles"),
-])
-def test_bad_files_give_one_line_and_status_2(tmp_path, content, words):
-    path = tmp_path / "bad.stl"
+def _binary_stl(vertices, triangles, count=None):
+    head = b"solid but really binary".ljust(80, b" ") + struct.pack("<I", len(triangles) if count is None else count)
+    body = b"".join(struct.pack("<12fH", 0, 0, 0, *vertices[a], *vertices[b], *vertices[c], 0)
+                    for a, b, c in triangles)
+    return head + body
+
+
+def _ascii_stl(vertices, triangles):
+    facets = "".join("facet normal 0 0 0\n outer loop\n" + "".join(" vertex %r %r %r\n" % tuple(vertices[i]) for i in tri)
+                     + " endloop\nendfacet\n" for tri in triangles)
+    return ("solid t\n" + facets + "endsolid t\n").encode()
+
+
+V, T = meshgen.torus(8, 10, seed=4)
+GOOD_BIN = _binary_stl(V, T)
+GOOD_ASCII = _ascii_stl(V, T)
+PLY_HEAD = (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            b"element face 1\nproperty list uchar int vertex_indices\nend_header\n")
+HOSTILE = {
+    "missing.stl": (None, "no such file"),
+    "empty.stl": (b"", "empty"),
+    "text.stl": (b"this is not a mesh\n", "too short"),
+    "noise.stl": (bytes(range(256)) * 8, "not a complete binary STL"),
+    "truncated-binary.stl": (GOOD_BIN[: len(GOOD_BIN) // 2], "not a complete binary STL"),
+    "header-only.stl": (GOOD_BIN[:84], "not a complete binary STL"),
+    "lying-count.stl": (_binary_stl(V, T, count=10**9), "announces 1000000000 triangles"),
+    "truncated-ascii.stl": (GOOD_ASCII[: len(GOOD_ASCII) // 2], "truncated"),
+    "unfinished-ascii.stl": (b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n", "truncated"),
+    "truncated.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1", "no triangles could be read"),
+    "nan.obj": (b"v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n", "no triangles"),
+    "truncated.ply": (PLY_HEAD + b"0 0 0\n1 0 0\n", "no triangles could be read"),
+    "notes.txt": (b"hello", "File extension not supported"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(HOSTILE))
+def test_hostile_files_give_one_line_and_status_2(tmp_path, name):
+    content, words = HOSTILE[name]
+    path = tmp_path / name
     if content is not None:
         path.write_bytes(content)
     out = tmp_path / "r.json"
     res = run("decompose", str(path), "--json", str(out))
-    assert res.returncode == 2
+    assert res.returncode == 2, res.stdout + res.stderr
     assert "Traceback" not in res.stderr
     lines = [ln for ln in res.stderr.splitlines() if ln.startswith("quadpatch: error")]
     assert len(lines) == 1 and words in lines[0], res.stderr
+    assert str(path) in lines[0]
     assert not out.exists()
     assert not [p for p in os.listdir(tmp_path) if p.startswith(".quadpatch-")]
+    if content is not None:
+        assert path.read_bytes() == content
+
+
+@pytest.mark.parametrize("name, data", [("binary.stl", GOOD_BIN), ("ascii.stl", GOOD_ASCII)])
+def test_good_stl_files_read(tmp_path, name, data):
+    path = tmp_path / name
+    path.write_bytes(data)
+    out = tmp_path / "r.json"
+    res = run("decompose", str(path), "--json", str(out))
+    assert res.returncode == 0, res.stderr
+    rep = json.loads(out.read_text())
+    assert rep["stats"]["triangles"] == len(T) and rep["stats"]["coverage"] == 1.0
 
 
 def test_bad_arguments(tmp_path, torus_obj):

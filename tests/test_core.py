@@ -274,3 +274,14 @@ def test_fandisk_real_mesh():
     # Fewer CAD faces and far fewer patches than the paper's method.
     assert improved.stats["cad_faces"] < paper.stats["cad_faces"]
     assert improved.stats["patches"] < paper.stats["patches"] / 2
+
+
+def test_mesh_too_large_for_memory_is_refused_up_front(monkeypatch):
+    from freecad.quadpatch.core import pipeline
+    v, t = meshgen.grid(10, 10)
+    monkeypatch.setattr(pipeline, "available_memory", lambda: 100_000)
+    with pytest.raises(MeshError) as info:
+        decompose(v, t)
+    assert "200 triangles" in str(info.value) and "GiB" in str(info.value)
+    monkeypatch.setattr(pipeline, "available_memory", lambda: None)
+    assert decompose(v, t).stats["coverage"] == 1.0

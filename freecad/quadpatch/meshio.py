@@ -27,6 +27,36 @@ def mesh_to_arrays(mesh):
     return vertices, triangles
 
 
+def _freecad_message(exc):
+    """FreeCAD 0.20+ exceptions carry a dict; keep only its sentence."""
+    arg = exc.args[0] if exc.args else None
+    if isinstance(arg, dict):
+        arg = arg.get("sErrMsg") or arg.get("sclassname")
+    text = str(arg if arg is not None else exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _check_stl(path):
+    """Catch truncated STL files, which FreeCAD reads partially without a word."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as f:
+        head = f.read(84)
+        if head[:5].lower() == b"solid":
+            f.seek(max(0, size - 4096))
+            tail = f.read().rstrip()
+            if b"facet" in head.lower() or b"facet" in tail.lower() or size < 84:
+                last = tail.splitlines()[-1].strip().lower() if tail else b""
+                if not last.startswith(b"endsolid"):
+                    raise MeshError(f"{path}: the ASCII STL file is truncated (it does not end with 'endsolid')")
+                return
+        if len(head) < 84:
+            raise MeshError(f"{path}: too short to be an STL file ({size} bytes)")
+        count = int.from_bytes(head[80:84], "little")
+        if size < 84 + 50 * count:
+            raise MeshError(f"{path}: not a complete binary STL file: its header announces {count} triangles "
+                            f"({84 + 50 * count} bytes) but the file has {size} bytes (truncated, or not an STL)")
+
+
 def read_mesh(path):
     """Read any mesh file FreeCAD's Mesh module reads; MeshError if it cannot."""
     path = os.fspath(path)
@@ -34,15 +64,18 @@ def read_mesh(path):
         raise MeshError(f"{path}: no such file")
     if os.path.isdir(path):
         raise MeshError(f"{path}: is a folder, not a mesh file")
+    if not os.access(path, os.R_OK):
+        raise MeshError(f"{path}: no permission to read this file")
     if os.path.getsize(path) == 0:
         raise MeshError(f"{path}: the file is empty")
+    if path.lower().endswith(".stl"):
+        _check_stl(path)
     Mesh = load_mesh()
     try:
         mesh = Mesh.Mesh()
         mesh.read(path)
     except Exception as exc:
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise MeshError(f"{path}: FreeCAD cannot read this file as a mesh ({msg})") from None
+        raise MeshError(f"{path}: FreeCAD cannot read this file as a mesh ({_freecad_message(exc)})") from None
     if mesh.CountFacets == 0:
         raise MeshError(f"{path}: no triangles could be read from this file (not a mesh, or corrupt)")
     try:

@@ -34,6 +34,32 @@ def make_params(params=None, **overrides) -> Params:
     return params.validated()
 
 
+# Peak memory of the core per input triangle, measured by the benchmark
+# (1,000,000 triangles: 1.3 GB), with a margin.
+BYTES_PER_TRIANGLE = 1600
+
+
+def available_memory():
+    """Bytes the system can still give us (Linux MemAvailable), or None."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_memory(ntri, bytes_per_triangle=BYTES_PER_TRIANGLE, what="decomposing it"):
+    """Refuse up front a mesh that would exhaust the machine."""
+    free = available_memory()
+    need = ntri * bytes_per_triangle
+    if free is not None and need > 0.8 * free:
+        raise MeshError(f"the mesh has {ntri:,} triangles; {what} needs about {need / 2**30:.1f} GiB of memory "
+                        f"but only {free / 2**30:.1f} GiB is available")
+
+
 def decompose(vertices, triangles, params=None, progress: Progress = None, **overrides) -> Decomposition:
     """Decompose a triangle mesh into quadrangulated patches.
 
@@ -58,6 +84,7 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
             progress(stage, fraction)
 
     v, t = check_input(vertices, triangles)
+    check_memory(len(t))
     topo = build_topology(v, t)
     lap("topology", 0.15)
 
