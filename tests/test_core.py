@@ -285,3 +285,15 @@ def test_mesh_too_large_for_memory_is_refused_up_front(monkeypatch):
     assert "200 triangles" in str(info.value) and "GiB" in str(info.value)
     monkeypatch.setattr(pipeline, "available_memory", lambda: None)
     assert decompose(v, t).stats["coverage"] == 1.0
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_min_patch_quads_dissolves_small_patches(method):
+    v, t = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
+    allp = decompose(v, t, method=method)
+    big = decompose(v, t, method=method, min_patch_quads=4)
+    check_decomposition(v, t, big)
+    assert all(p.quads >= 4 for p in big.patches)
+    assert big.stats["patches"] == sum(1 for p in allp.patches if p.quads >= 4)
+    assert big.stats["leftover_triangles"] == allp.stats["leftover_triangles"] + 2 * sum(
+        p.quads for p in allp.patches if p.quads < 4)

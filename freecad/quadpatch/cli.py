@@ -45,12 +45,15 @@ def _add_core_options(p):
                    help=f"decomposition method (default {d.method})")
     p.add_argument("--min-polygon-quads", type=int, default=d.min_polygon_quads, metavar="N",
                    help="drop rectilinear polygons of fewer quads (default 2, as the paper)")
+    p.add_argument("--min-patch-quads", type=int, default=d.min_patch_quads, metavar="N",
+                   help="dissolve patches of fewer quads into triangles (default 1: keep all)")
     p.add_argument("--no-periodic", action="store_true", help="never make closed (tube/torus) patches")
 
 
 def _params(args) -> Params:
     return Params(q_max=args.q_max, phi_min=args.phi_min, method=args.method,
-                  min_polygon_quads=args.min_polygon_quads, periodic=not args.no_periodic)
+                  min_polygon_quads=args.min_polygon_quads, min_patch_quads=args.min_patch_quads,
+                  periodic=not args.no_periodic)
 
 
 def parser():

@@ -34,6 +34,9 @@ class Params:
               is refused unless q_max >= 2*pi.  The paper uses 5*pi/6.
     min_polygon_quads: rectilinear polygons with fewer quads are dropped and
               their triangles left over (the paper drops single-quad ones).
+    min_patch_quads: patches with fewer quads are dissolved and their
+              triangles left over (1 keeps every patch: a 1x1 patch is still
+              one CAD face instead of two triangles).
     periodic: allow patches that close on themselves (tubes, tori).
     method:   "paper" reproduces the paper; "improved" is QuadPatch's own.
     """
@@ -41,6 +44,7 @@ class Params:
     q_max: float = math.pi / 2
     phi_min: float = 5 * math.pi / 6
     min_polygon_quads: int = 2
+    min_patch_quads: int = 1
     periodic: bool = True
     method: str = "improved"
 
@@ -53,8 +57,10 @@ class Params:
             raise MeshError(f"parameter q_max must be >= 0, got {self.q_max}")
         if not 0 <= self.phi_min <= 2 * math.pi:
             raise MeshError(f"parameter phi_min must be between 0 and 2*pi, got {self.phi_min}")
-        if int(self.min_polygon_quads) != self.min_polygon_quads or self.min_polygon_quads < 1:
-            raise MeshError(f"parameter min_polygon_quads must be a whole number >= 1, got {self.min_polygon_quads}")
+        for name in ("min_polygon_quads", "min_patch_quads"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value or value < 1:
+                raise MeshError(f"parameter {name} must be a whole number >= 1, got {value!r}")
         if self.method not in METHODS:
             raise MeshError(f"parameter method must be one of {', '.join(METHODS)}, got {self.method!r}")
         return self

@@ -97,6 +97,8 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
         extra = {}
     else:
         patches, extra = _paper_patches(topo, cand, p, lap)
+    if p.min_patch_quads > 1:
+        patches = [q for q in patches if q.quads >= p.min_patch_quads]
     return _result(v, t, p, topo, cand, patches, extra, seconds)
 
 
