@@ -173,13 +173,23 @@ class Grower:
             return None
         return w, chosen, total
 
-    def try_side(self, p: Growing, side, verts):
-        """(mean Q, w, chosen, wraps) for a new row across side, or None."""
+    def try_side(self, p: Growing, side, verts, cache):
+        """(mean Q, w, chosen, wraps) for a new row across side, or None.
+
+        cache[side] keeps the last row computed for an unchanged side; it is
+        reused while all its triangles are still free.
+        """
         closed = p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]
-        line = p.line(side)
-        got = self.extend(p.sides[side], line, closed)
+        got = cache[side]
+        if got is not None:
+            used = self.used
+            if any(used[c[2]] or used[c[3]] for c in got[1]):
+                got = None
         if got is None:
-            return None
+            got = self.extend(p.sides[side], p.line(side), closed)
+            if got is None:
+                return None
+            cache[side] = got
         w, chosen, total = got
         core = w[:-1] if closed else w
         wraps = w == p.opposite(side) and (len(p.grid) if side in (TOP, BOTTOM) else len(p.grid[0])) >= 3
@@ -257,6 +267,7 @@ class Grower:
         """Extend p row by row until no side can take another row."""
         verts = {x for row in p.grid for x in row}
         blocked = [False] * 4
+        cache = [None] * 4
         turn = 0
         while True:
             if p.periodic[0]:
@@ -269,7 +280,7 @@ class Grower:
                 side = (turn + i) % 4
                 if blocked[side]:
                     continue
-                got = self.try_side(p, side, verts)
+                got = self.try_side(p, side, verts, cache)
                 if got is None:
                     blocked[side] = True
                     continue
@@ -281,6 +292,8 @@ class Grower:
                 return p
             _, w, chosen, wraps, side = best
             self.apply(p, side, w, chosen, wraps, verts)
+            # Only the opposite side keeps its vertices (and so its row).
+            cache[side] = cache[(side + 1) % 4] = cache[(side + 3) % 4] = None
             if big:
                 turn = (side + 1) % 4
 
