@@ -1,6 +1,7 @@
 """The command line as a user runs it: a subprocess of Debian's python3."""
 import json
 import os
+import shutil
 import struct
 import subprocess
 import sys
@@ -158,3 +159,16 @@ def test_input_file_is_not_modified(tmp_path, torus_obj):
 def test_runs_from_another_folder(tmp_path, torus_obj):
     res = run("decompose", str(torus_obj), cwd=str(tmp_path))
     assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.skipif(not shutil.which("freecadcmd"), reason="freecadcmd not installed")
+def test_same_command_line_inside_freecadcmd(tmp_path, torus_obj):
+    script = os.path.join(ROOT, "tools", "freecadcmd_quadpatch.py")
+    out = tmp_path / "r.json"
+    res = subprocess.run(["freecadcmd", script, "--", "decompose", str(torus_obj), "--json", str(out)],
+                         capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert json.loads(out.read_text())["stats"]["coverage"] == 1.0
+    bad = subprocess.run(["freecadcmd", script, "--", "decompose", str(tmp_path / "none.stl")],
+                         capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
+    assert bad.returncode == 2 and "quadpatch: error" in bad.stdout + bad.stderr
