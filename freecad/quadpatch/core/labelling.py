@@ -175,60 +175,42 @@ class _Builder:
         queue = deque([(seed, pack(0, 0), 0)])
         pop = queue.popleft
         push = queue.append
+        plain = True        # no period yet: positions need no reduction
         while queue:
             q, key, f = pop()
             if placed[q]:
                 continue
             cq = C[q]
-            if poly.period[0] is None and poly.period[1] is None:
-                # Fast path: a plain grid, no modular arithmetic.
+            if plain:
                 if key in cells:
                     continue
-                spots = [key + o for o in OFFS[f]]
+                o0, o1, o2, o3 = OFFS[f]
+                spots = (key + o0, key + o1, key + o2, key + o3)
                 clash = None
-                for i in range(4):
-                    g = spots[i]
-                    v = cq[i]
+                fits = True
+                for g, v in zip(spots, cq):
                     have = pget(g)
                     if have is not None and have != v:
+                        fits = False
                         break
-                    if wpoly[v] == pid and wkey[v] != g and clash is None:
+                    if clash is None and wpoly[v] == pid and wkey[v] != g:
                         clash = (wkey[v], g)
-                else:
-                    if clash is not None:
-                        if not periodic or not self._try_period(clash, poly, failed):
-                            continue
-                        spots = self._place_periodic(q, key, f, poly, failed, periodic)
-                        if spots is None:
-                            continue
-                        cells, points = poly.cells, poly.points
-                        pget = points.get
-                        key = self._norm(key, poly.period)
-                    placed[q] = 1
-                    cells[key] = q
-                    for i in range(4):
-                        g = spots[i]
-                        v = cq[i]
-                        points[g] = v
-                        wpoly[v] = pid
-                        wkey[v] = g
-                    base = 32 * f
-                    for n, k in zip(N[q], K[q]):
-                        if n >= 0 and not placed[n]:
-                            nf, step = MOVE[base + k]
-                            push((n, key + step, nf))
-                continue
-            spots = self._place_periodic(q, key, f, poly, failed, periodic)
-            if spots is None:
-                continue
-            cells, points = poly.cells, poly.points
-            pget = points.get
-            key = self._norm(key, poly.period)
+                if not fits:
+                    continue
+                if clash is not None:
+                    if not periodic or not self._try_period(clash, poly, failed):
+                        continue
+                    plain = False
+            if not plain:
+                spots = self._place_periodic(q, key, f, poly, failed, periodic)
+                if spots is None:
+                    continue
+                cells, points = poly.cells, poly.points
+                pget = points.get
+                key = self._norm(key, poly.period)
             placed[q] = 1
             cells[key] = q
-            for i in range(4):
-                g = spots[i]
-                v = cq[i]
+            for g, v in zip(spots, cq):
                 points[g] = v
                 wpoly[v] = pid
                 wkey[v] = g
