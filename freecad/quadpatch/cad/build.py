@@ -166,8 +166,12 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     report["shells"] = len(shells)
     report["solids"] = len(shape.Solids)
     report["closed"] = bool(shells) and all(s.isClosed() for s in shells) and all(c["closed"] for c in asm.components)
-    volume = float(sum(s.Volume for s in shape.Solids)) if shape.Solids else 0.0
+    # OpenCASCADE's Volume integrates each face with a fixed number of Gauss
+    # points, not per span, and is off by percents on many-span faces; the
+    # report's volume is the exact per-cell quadrature of the same faces.
+    volume = asm.volume
     report["volume"] = volume
+    report["occ_volume"] = float(sum(s.Volume for s in shape.Solids)) if (check and shape.Solids) else None
     mv = asm.mesh_volume
     report["volume_error"] = abs(volume - mv) / mv if (shape.Solids and mv > 0) else None
     if check:

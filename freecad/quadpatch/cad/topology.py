@@ -22,7 +22,7 @@ import numpy as np
 from ..core.model import Decomposition, MeshError
 from .breptext import BrepText
 from .edgecurves import MeshEdges, build_mesh_edges
-from .patchsurface import SurfaceNet, patch_net
+from .patchsurface import SurfaceNet, net_flux_volume, patch_net
 
 
 @dataclass
@@ -43,6 +43,7 @@ class Assembly:
     mesh_volume: float
     bbox_diagonal: float
     skipped_triangles: List[int] = field(default_factory=list)
+    volume: float = 0.0               # exact (quadrature) volume enclosed by the closed components' faces
 
 
 class _UnionFind:
@@ -301,11 +302,21 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
     tri_mesh = [np.asarray(p.triangles, dtype=np.int64) for p in patches]
     comps = []
     tops = []
+    total_volume = 0.0
     for ci, faces in enumerate(comp_faces):
         tri_ids = [tri_mesh[f] for f in faces if f < n_p] + [tri_faces[[f - n_p for f in faces if f >= n_p]]]
         vol = _signed_volume(V, T[np.concatenate(tri_ids)]) if tri_ids else 0.0
         flip = comp_closed[ci] and vol < 0
         sh = bt.shell([(face_handle[f], bool(face_fwd[f]) != flip) for f in faces], comp_closed[ci])
+        if comp_closed[ci]:
+            enclosed = 0.0
+            for f in faces:
+                sign = 1.0 if bool(face_fwd[f]) != flip else -1.0
+                if f < n_p:
+                    enclosed += sign * net_flux_volume(nets[f])
+                else:
+                    enclosed += sign * _signed_volume(V, T[tri_faces[f - n_p]][None, :])
+            total_volume += enclosed
         top = bt.solid(sh) if comp_closed[ci] else sh
         tops.append(top)
         comps.append({"faces": len(faces), "closed": comp_closed[ci], "mesh_volume": abs(vol)})
@@ -321,5 +332,5 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
         components=comps, segments=len(seg_verts), free_segments=free_segments,
         free_mesh_edges=free_mesh_edges, nonmanifold_segments=nonmanifold,
         inconsistent_segments=inconsistent, mesh_volume=mesh_volume, bbox_diagonal=diag,
-        skipped_triangles=skipped,
+        skipped_triangles=skipped, volume=total_volume,
     )

@@ -1,0 +1,126 @@
+"""run_convert(): mesh file -> decomposition -> shape -> STEP (+ IGES, JSON report, PNG), end to end.
+
+Every output is written to a temporary file beside its target and renamed
+only when complete; if any stage fails, outputs already renamed by this call
+are removed again, so a failed run leaves no files behind.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+from ..core import MeshError, Params, decompose
+from .export import atomic_write, export_iges, export_step
+
+
+def _json_safe(x):
+    if isinstance(x, dict):
+        return {str(k): _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=None,
+                params=None, degree=3, keep_triangles=True, progress=None) -> dict:
+    """Convert one mesh file; returns the JSON-safe report (also written to ``json_path``).
+
+    Raises MeshError (one sentence) for a bad mesh, bad parameters or an
+    output folder that does not exist.
+    """
+    from ..meshio import read_mesh
+    from .build import build_shape
+
+    def tell(stage, frac):
+        if progress is not None:
+            progress(stage, frac)
+
+    for p in (step_path, iges_path, json_path, png_path):
+        if p is not None and not os.path.isdir(os.path.dirname(os.path.abspath(os.fspath(p)))):
+            raise MeshError(f"the output folder of {p} does not exist")
+    if params is not None and not isinstance(params, Params):
+        raise MeshError("params must be a freecad.quadpatch.core.Params")
+    t_all = time.perf_counter()
+    seconds = {}
+
+    t0 = time.perf_counter()
+    tell("read", 0.0)
+    vertices, triangles = read_mesh(mesh_path)
+    seconds["read"] = time.perf_counter() - t0
+    tell("read", 1.0)
+
+    t0 = time.perf_counter()
+    dec = decompose(vertices, triangles, params=params,
+                    progress=(lambda s, f: tell("decompose " + s, f)) if progress else None)
+    seconds["decompose"] = time.perf_counter() - t0
+
+    result = build_shape(dec, degree=degree, keep_triangles=keep_triangles,
+                         progress=(lambda s, f: tell("build " + s, f)) if progress else None)
+    for k, v in result.report["seconds"].items():
+        seconds["build_" + k] = v
+
+    written = []
+    try:
+        t0 = time.perf_counter()
+        tell("step", 0.0)
+        written.append(export_step(result.shape, step_path))
+        seconds["step"] = time.perf_counter() - t0
+        tell("step", 1.0)
+        if iges_path:
+            t0 = time.perf_counter()
+            tell("iges", 0.0)
+            written.append(export_iges(result.shape, iges_path))
+            seconds["iges"] = time.perf_counter() - t0
+            tell("iges", 1.0)
+        if png_path:
+            from .render import render_png
+            t0 = time.perf_counter()
+            tell("png", 0.0)
+            written.append(render_png(result.shape, result.face_patch, png_path))
+            seconds["png"] = time.perf_counter() - t0
+            tell("png", 1.0)
+        stats = dict(dec.stats)
+        report = dict(result.report)
+        report.update({
+            "format": "quadpatch-convert/1",
+            "mesh": os.path.abspath(os.fspath(mesh_path)),
+            "triangles": int(len(dec.triangles)),
+            "vertices": int(len(dec.vertices)),
+            "coverage": stats.get("coverage"),
+            "leftover_triangles": int(len(dec.leftover_triangles)),
+            "params": dec.params.to_dict(),
+            "decomposition": stats,
+            "keep_triangles": bool(keep_triangles),
+            "step": os.path.abspath(os.fspath(step_path)),
+            "step_bytes": os.path.getsize(step_path),
+        })
+        if iges_path:
+            report["iges"] = os.path.abspath(os.fspath(iges_path))
+            report["iges_bytes"] = os.path.getsize(iges_path)
+        if png_path:
+            report["png"] = os.path.abspath(os.fspath(png_path))
+        seconds["total"] = time.perf_counter() - t_all
+        report["seconds"] = seconds
+        report["seconds_total"] = round(seconds["total"], 3)
+        report = _json_safe(report)
+        if json_path:
+            text = json.dumps(report, indent=2, sort_keys=True) + "\n"
+
+            def write(tmp):
+                with open(tmp, "w", encoding="utf-8") as fh:
+                    fh.write(text)
+            written.append(atomic_write(json_path, write, ".json"))
+    except BaseException:
+        for p in written:
+            try:
+                os.unlink(p)
+            except OSError:
+                pass
+        raise
+    return report

@@ -1,0 +1,218 @@
+"""render_png(): a headless picture of the decomposition, drawn by a small numpy rasteriser.
+
+Why not OpenCASCADE's tessellator or FreeCAD's renderer: BRepMesh needs minutes
+on thousands of many-span B-spline faces, and the 3D view needs a display.
+The faces' own control nets are sampled instead (every cell of our surfaces is
+a Bezier piece), leftover triangles are drawn as they are, and a z-buffer with
+Lambert shading writes an RGB PNG with zlib.
+"""
+from __future__ import annotations
+
+import math
+import struct
+import zlib
+
+import numpy as np
+
+GREEN = np.array([0.30, 0.72, 0.30])
+BACKGROUND = np.array([1.0, 1.0, 1.0])
+
+
+def patch_colour(k: int) -> np.ndarray:
+    """A blue per patch, neighbours in index order made to differ (golden-ratio steps)."""
+    f = (k * 0.6180339887498949) % 1.0
+    g = (k * 0.7548776662466927) % 1.0
+    hue = 0.53 + 0.14 * f           # cyan-blue .. violet-blue
+    sat = 0.45 + 0.45 * g
+    val = 0.62 + 0.36 * ((k * 0.5698402909980532) % 1.0)
+    return _hsv(hue, sat, val)
+
+
+def _hsv(h, s, v):
+    i = int(h * 6) % 6
+    f = h * 6 - int(h * 6)
+    p, q, t = v * (1 - s), v * (1 - f * s), v * (1 - (1 - f) * s)
+    return np.array([(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)][i])
+
+
+def _bezier_cells(face, samples):
+    """Sample a Bezier-stitched B-spline face into triangles; None if it is not one."""
+    s = face.Surface
+    if s.TypeId != "Part::GeomBSplineSurface":
+        return None
+    pu, pv = s.UDegree, s.VDegree
+    um, vm = s.getUMultiplicities(), s.getVMultiplicities()
+    if s.isURational() or s.isVRational():
+        return None
+    if any(m != pu for m in um[1:-1]) or any(m != pv for m in vm[1:-1]):
+        return None
+    P = np.array([[(p.x, p.y, p.z) for p in row] for row in s.getPoles()])
+    if s.isUPeriodic():
+        if um[0] != pu:
+            return None
+        P = np.concatenate([P, P[:1]], axis=0)
+    if s.isVPeriodic():
+        if vm[0] != pv:
+            return None
+        P = np.concatenate([P, P[:, :1]], axis=1)
+    m = (P.shape[0] - 1) // pu
+    n = (P.shape[1] - 1) // pv
+    t = np.linspace(0.0, 1.0, samples + 1)
+    from math import comb
+    Bu = np.array([comb(pu, k) * t ** k * (1 - t) ** (pu - k) for k in range(pu + 1)])
+    Bv = np.array([comb(pv, k) * t ** k * (1 - t) ** (pv - k) for k in range(pv + 1)])
+    iu = np.arange(m)[:, None] * pu + np.arange(pu + 1)[None, :]
+    iv = np.arange(n)[:, None] * pv + np.arange(pv + 1)[None, :]
+    C = P[iu[:, None, :, None], iv[None, :, None, :]]          # (m, n, pu+1, pv+1, 3)
+    S = np.einsum("aq,br,mnabk->mnqrk", Bu, Bv, C)             # (m, n, s+1, s+1, 3)
+    a = S[:, :, :-1, :-1].reshape(-1, 3)
+    b = S[:, :, 1:, :-1].reshape(-1, 3)
+    c = S[:, :, 1:, 1:].reshape(-1, 3)
+    d = S[:, :, :-1, 1:].reshape(-1, 3)
+    return np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+
+
+def _face_triangles(face, samples):
+    tris = _bezier_cells(face, samples)
+    if tris is not None:
+        return tris
+    if face.Surface.TypeId == "Part::GeomPlane" and len(face.Vertexes) == 3 and len(face.Edges) == 3:
+        return np.array([[(v.X, v.Y, v.Z) for v in face.Vertexes]])
+    pts, tri = face.tessellate(max(face.BoundBox.DiagonalLength / 20.0, 1e-9))
+    if not tri:
+        return np.zeros((0, 3, 3))
+    P = np.array([(p.x, p.y, p.z) for p in pts])
+    return P[np.asarray(tri)]
+
+
+def rasterise(tris, colours, size=(960, 720), view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
+    """RGB image (h, w, 3) float of triangles (K, 3, 3) with per-triangle colours (K, 3)."""
+    w, h = size
+    img = np.tile(BACKGROUND, (h, w, 1))
+    if len(tris) == 0:
+        return img
+    d = np.asarray(view, dtype=float)
+    d /= np.linalg.norm(d)
+    up = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    if abs(np.dot(up, d)) > 0.95:
+        up = np.array([0.0, 1.0, 0.0])
+    right = np.cross(up, d)
+    right /= np.linalg.norm(right)
+    up2 = np.cross(d, right)
+    pts = tris.reshape(-1, 3)
+    lo, hi = pts.min(0), pts.max(0)
+    centre = (lo + hi) / 2
+    rel = pts - centre
+    x = rel @ right
+    y = rel @ up2
+    z = rel @ d                       # larger = nearer the viewer
+    x = x - (x.max() + x.min()) / 2
+    y = y - (y.max() + y.min()) / 2
+    span = max(x.max() - x.min(), (y.max() - y.min()) * w / h, 1e-300)
+    scale = 0.92 * w / span
+    px = (x * scale + w / 2).reshape(-1, 3)
+    py = (h / 2 - y * scale).reshape(-1, 3)
+    pz = z.reshape(-1, 3)
+
+    nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    nl = np.linalg.norm(nrm, axis=1)
+    nrm = np.divide(nrm, nl[:, None], out=np.zeros_like(nrm), where=nl[:, None] > 0)
+    light = d + 0.6 * up2 + 0.3 * right
+    light /= np.linalg.norm(light)
+    shade = 0.28 + 0.72 * np.abs(nrm @ light)
+    col = np.clip(colours * shade[:, None], 0, 1)
+
+    x0 = np.clip(np.floor(px.min(1)).astype(np.int64), 0, w - 1)
+    x1 = np.clip(np.ceil(px.max(1)).astype(np.int64), 0, w - 1)
+    y0 = np.clip(np.floor(py.min(1)).astype(np.int64), 0, h - 1)
+    y1 = np.clip(np.ceil(py.max(1)).astype(np.int64), 0, h - 1)
+    bw = x1 - x0 + 1
+    bh = y1 - y0 + 1
+    area = bw * bh
+    keep = (area > 0) & (area < w * h // 4)
+    best = np.full(w * h, -np.inf)
+    owner = np.full(w * h, -1, np.int64)
+    idx_all = np.flatnonzero(keep)
+    # process in chunks to bound memory
+    chunk_pixels = 4_000_000
+    start = 0
+    cum = np.cumsum(area[idx_all])
+    while start < len(idx_all):
+        base = cum[start - 1] if start else 0
+        stop = int(np.searchsorted(cum, base + chunk_pixels, side="right"))
+        stop = max(stop, start + 1)
+        ids = idx_all[start:stop]
+        a = area[ids]
+        rep = np.repeat(ids, a)
+        off = np.arange(len(rep)) - np.repeat(np.cumsum(a) - a, a)
+        qx = x0[rep] + off % bw[rep]
+        qy = y0[rep] + off // bw[rep]
+        cx, cy = qx + 0.5, qy + 0.5
+        ax, ay = px[rep, 0], py[rep, 0]
+        bx, by = px[rep, 1], py[rep, 1]
+        ex, ey = px[rep, 2], py[rep, 2]
+        den = (by - ey) * (ax - ex) + (ex - bx) * (ay - ey)
+        ok = np.abs(den) > 1e-12
+        den = np.where(ok, den, 1.0)
+        l1 = ((by - ey) * (cx - ex) + (ex - bx) * (cy - ey)) / den
+        l2 = ((ey - ay) * (cx - ex) + (ax - ex) * (cy - ey)) / den
+        l3 = 1 - l1 - l2
+        eps = -1e-6
+        inside = ok & (l1 >= eps) & (l2 >= eps) & (l3 >= eps)
+        zz = l1 * pz[rep, 0] + l2 * pz[rep, 1] + l3 * pz[rep, 2]
+        pix = (qy * w + qx)[inside]
+        zz = zz[inside]
+        tri_id = rep[inside]
+        order = np.lexsort((-zz, pix))
+        pix, zz, tri_id = pix[order], zz[order], tri_id[order]
+        first = np.ones(len(pix), bool)
+        first[1:] = pix[1:] != pix[:-1]
+        pix, zz, tri_id = pix[first], zz[first], tri_id[first]
+        better = zz > best[pix]
+        best[pix[better]] = zz[better]
+        owner[pix[better]] = tri_id[better]
+        start = stop
+    hit = owner >= 0
+    flat = img.reshape(-1, 3)
+    flat[hit] = col[owner[hit]]
+    return img
+
+
+def write_png(path, img):
+    """Minimal RGB PNG writer (zlib), so no imaging library is needed."""
+    a = (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
+    h, w, _ = a.shape
+    raw = b"".join(b"\x00" + a[r].tobytes() for r in range(h))
+
+    def chunk(kind, data):
+        c = struct.pack(">I", len(data)) + kind + data
+        return c + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+    png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+    with open(path, "wb") as fh:
+        fh.write(png)
+
+
+def render_png(shape, face_patch, path, size=(960, 720), samples=3, view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
+    """Draw ``shape`` with each patch face in its own blue and leftover-triangle faces green.
+
+    face_patch: one entry per ``shape.Faces`` (patch index, or -1 for a
+    triangle), as returned by build_shape.  The picture is written atomically.
+    """
+    from .export import atomic_write
+    faces = shape.Faces
+    if len(face_patch) != len(faces):
+        raise ValueError(f"face_patch has {len(face_patch)} entries but the shape has {len(faces)} faces")
+    all_tris, all_cols = [], []
+    for f, p in zip(faces, face_patch):
+        t = _face_triangles(f, samples)
+        if len(t) == 0:
+            continue
+        all_tris.append(t)
+        all_cols.append(np.tile(GREEN if p < 0 else patch_colour(int(p)), (len(t), 1)))
+    tris = np.concatenate(all_tris) if all_tris else np.zeros((0, 3, 3))
+    cols = np.concatenate(all_cols) if all_cols else np.zeros((0, 3))
+    img = rasterise(tris, cols, size=size, view=view, up=up)
+    atomic_write(path, lambda p: write_png(p, img), ".png")
+    return path
