@@ -140,10 +140,11 @@ def shape_text(shape):
 
 
 def stage_names(rows):
+    """Stages in order of first appearance; a "total" stage is left out (the total column is measured here)."""
     names = []
     for r in rows:
         for k in r.get("stages", {}):
-            if k not in names:
+            if k not in names and k != "total":
                 names.append(k)
     return names
 
@@ -224,7 +225,7 @@ def cad_table(cad, route):
             cells += [seconds(st["read"]), seconds(st["makeShapeFromMesh"]), seconds(st["exportStep"]),
                       seconds(f["seconds"]), f["faces"], mb(f["step_bytes"]), megabytes(f["peak_mb"])]
         both = f and "error" not in f and "error" not in q
-        cells += [ratio(f["seconds"], q["seconds"], 0) if both else "–",
+        cells += [ratio(f["seconds"], q["seconds"], 1) if both else "–",
                   ratio(q.get("step_bytes"), f["step_bytes"], 3) if both else "–"]
         table.add(*cells)
     return table
