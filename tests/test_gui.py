@@ -217,6 +217,10 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert b["objects_unchanged"] and b["empty_visible"]
     assert "no triangles" in r["report_view"]
 
+    g = r["background"]
+    assert g["value"] == 42 and g["raised"] == "bad on purpose"
+    assert g["ticks_while_working"] >= 1, "the GUI processed no events while the worker ran"
+
     assert r["preferences"]["widgets"] == sorted(["Qmax", "PhiMin", "Method", "MinPolygonQuads", "Periodic",
                                                   "Degree", "KeepTriangles"])
 

@@ -195,9 +195,11 @@ class QuadPatchFeature:
 def _store(obj, shape, results, face_patch):
     for name in RESULT_NAMES:
         setattr(obj, name, results[name])
-    # FacePatch before Shape: the view provider colours faces when Shape changes.
-    obj.FacePatch = [int(i) for i in face_patch]
+    # FacePatch after Shape: the view provider colours the faces when FacePatch
+    # changes, by then the view shows the new shape's faces (colours set
+    # earlier would be dropped for not matching the old face count).
     obj.Shape = shape
+    obj.FacePatch = [int(i) for i in face_patch]
 
 
 class StageProgress:

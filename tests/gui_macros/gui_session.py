@@ -180,6 +180,34 @@ def full_session():
     note("bad_mesh", dialogs=DIALOGS[seen:], objects_unchanged=[o.Name for o in doc.Objects] == names,
          empty_visible=empty.ViewObject.Visibility)
 
+    # Long work runs off the GUI thread: events are processed meanwhile, the
+    # result and the worker's exceptions come back to this thread.
+    from freecad.quadpatch.feature import StageProgress
+    from freecad.quadpatch.gui.background import run_in_background
+    ticks = []
+    tick_timer = QtCore.QTimer()
+    tick_timer.timeout.connect(lambda: ticks.append(1))
+    tick_timer.start(10)
+
+    def slow(progress):
+        for k in range(10):
+            progress("waiting", k / 10)
+            time.sleep(0.05)
+        return 42
+
+    def failing(progress):
+        progress("failing", 0.0)
+        raise feature.MeshError("bad on purpose")
+
+    value = run_in_background(slow, StageProgress("test"))
+    tick_timer.stop()
+    try:
+        run_in_background(failing, StageProgress("test"))
+        raised = None
+    except feature.MeshError as exc:
+        raised = str(exc)
+    note("background", value=value, ticks_while_working=len(ticks), raised=raised)
+
     # The preferences page loads with FreeCAD's Pref* widgets.
     from freecad.quadpatch.gui import RESOURCES
     ui = FreeCADGui.PySideUic.loadUi(os.path.join(RESOURCES, "ui", "preferences.ui"))

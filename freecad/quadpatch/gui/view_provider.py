@@ -17,7 +17,7 @@ class ViewProviderQuadPatch:
         return icon("QuadPatchFeature")
 
     def updateData(self, obj, prop):
-        if prop == "Shape":
+        if prop == "FacePatch":
             self.colour(obj)
 
     def onChanged(self, vobj, prop):
