@@ -48,12 +48,36 @@ def clean_env(home, **extra):
 
 def install(home, how):
     """Install QuadPatch for a FreeCAD run with this HOME: "linked" or "copied" into Mod/,
-    "namespace" (on the Python path), or several joined by "+"."""
+    "namespace" (on the Python path), "after-early-import" (see below), or several joined by "+".
+    Returns arguments to append to FreeCAD's command line."""
+    args = []
     for way in how.split("+"):
-        _install(home, way)
+        args += _install(home, way) or []
+    return args
+
+
+def _copy_to(mod):
+    os.makedirs(mod)
+    for name in INSTALLED:
+        src = os.path.join(REPO, name)
+        if os.path.isdir(src):
+            shutil.copytree(src, os.path.join(mod, name), ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy(src, mod)
 
 
 def _install(home, how):
+    if how == "after-early-import":
+        # Another add-on imports FreeCAD's "freecad" package before QuadPatch's
+        # folder is on sys.path (user Mod/ folders run before -M ones), so the
+        # package's __path__ misses QuadPatch unless Init.py adds it.
+        early = os.path.join(user_mod_dir(home), "EarlyImport")
+        os.makedirs(early)
+        with open(os.path.join(early, "Init.py"), "w") as f:
+            f.write("import freecad\n")
+        mod = os.path.join(str(home), "elsewhere", "QuadPatch")
+        _copy_to(mod)
+        return ["-M", mod]
     if how == "namespace":
         # freecad/quadpatch found on the Python path, as after a pip install.
         # Not PYTHONPATH: FreeCAD's GUI clears it on Linux.  A .pth file in
@@ -70,13 +94,7 @@ def _install(home, how):
     if how == "linked":
         os.symlink(REPO, mod)
     else:                           # copied
-        os.makedirs(mod)
-        for name in INSTALLED:
-            src = os.path.join(REPO, name)
-            if os.path.isdir(src):
-                shutil.copytree(src, os.path.join(mod, name), ignore=shutil.ignore_patterns("__pycache__"))
-            else:
-                shutil.copy(src, mod)
+        _copy_to(mod)
 
 
 def run(cmd, home, out, extra, timeout=240):
@@ -238,17 +256,17 @@ def test_gui_registers_once_as_a_namespace_package(tmp_path, how):
 
 
 @needs_cmd
-@pytest.mark.parametrize("how", ["copied", "namespace"])
+@pytest.mark.parametrize("how", ["copied", "namespace", "after-early-import"])
 def test_freecadcmd_builds_saves_and_reopens(tmp_path, how):
     home, out = tmp_path / "home", tmp_path / "out"
     home.mkdir()
     out.mkdir()
-    install(home, how)
-    run([FREECADCMD, os.path.join(MACROS, "app_session.py")], home, out, {})
+    args = install(home, how)    # after the script: freecadcmd 0.20 crashes on options before it
+    run([FREECADCMD, os.path.join(MACROS, "app_session.py")] + args, home, out, {})
     with open(out / "app.json") as f:
         r = json.load(f)
     assert "error" not in r, r["error"]
-    expected_root = str(home) if how == "copied" else REPO
+    expected_root = REPO if how == "namespace" else str(home)
     assert os.path.realpath(r["package_file"]).startswith(os.path.realpath(expected_root)), r["package_file"]
     assert r["gui_up"] is False and r["gui_modules"] == []
     assert r["created"]["status"] == "OK" and r["created"]["faces"] == r["created"]["shape_faces"] > 0

@@ -168,7 +168,7 @@ class QuadPatchFeature:
         except _USER_ERRORS as err:
             # An expected failure (bad mesh or parameter): no traceback, an
             # empty shape and the reason in Status and in the report view.
-            message = str(err)
+            message = str(err) if isinstance(err, ValueError) else "cancelled by the user"
             _store(obj, Part.Shape(), {**dict.fromkeys(RESULT_NAMES, 0), "Closed": False, "Valid": False,
                                        "Coverage": 0.0, "MaxGap": 0.0, "MaxDeviation": 0.0, "Status": message}, [])
             FreeCAD.Console.PrintError(f"QuadPatch {obj.Label}: {message}\n")

@@ -44,6 +44,18 @@ def close_message_boxes():
             widget.done(0)
 
 
+def press(name):
+    """Click a button of the open task dialog, as a user would."""
+    which = getattr(QtGui.QDialogButtonBox, name)
+    for box in FreeCADGui.getMainWindow().findChildren(QtGui.QDialogButtonBox):
+        button = box.button(which)
+        if button is not None and button.isVisible():
+            button.click()
+            FreeCADGui.updateGui()
+            return
+    raise RuntimeError(f"no visible {name} button in a task dialog")
+
+
 def registration():
     import freecad.quadpatch.init_gui as init_gui
     names = [w for w in FreeCADGui.listWorkbenches() if "QuadPatch" in w]
@@ -130,16 +142,16 @@ def full_session():
     before = feature.parameters(obj)
     panel.widgets["KeepTriangles"].setChecked(False)
     panel.widgets["Qmax"].setValue(60.0)
-    panel.apply()
+    press("Apply")
     applied = {"faces": obj.Faces, "qmax": obj.Qmax.Value, "text": panel.results.text()}
-    panel.reject()
+    press("Cancel")
     FreeCADGui.updateGui()
     cancelled = {"params_restored": feature.parameters(obj) == before, "faces": obj.Faces,
                  "dialog_closed": not FreeCADGui.Control.activeDialog()}
     FreeCADGui.ActiveDocument.setEdit(obj.Name, 0)
     FreeCADGui.updateGui()
     vp.panel.widgets["Degree"].setCurrentText("1")
-    vp.panel.accept()
+    press("Ok")
     FreeCADGui.updateGui()
     ranges = {}
     note("task_panel", opened=opened, applied=applied, cancelled=cancelled,
