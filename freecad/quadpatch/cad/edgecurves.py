@@ -158,6 +158,9 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         cos_t = np.divide(np.einsum("ij,ij->i", t, dd), tl * dl, out=np.zeros_like(tl), where=ok)
         ok &= cos_t >= math.cos(MAX_TANGENT_ANGLE)
         ok = ok[:k] & ok[k:]
+        # Tangents along the chord at both ends (flat regions): keep the exact straight thirds.
+        along = cos_t > 1.0 - 1e-13
+        ok &= ~(along[:k] & along[k:])
         tu = np.divide(t, tl[:, None], out=np.zeros_like(t), where=tl[:, None] > 0)
         good = curved[ok]
         lo_v = V[ends[good, 0]]
@@ -165,5 +168,5 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         length = np.linalg.norm(d[good], axis=1)[:, None] / 3.0
         inner[good, 0] = lo_v + length * tu[:k][ok]
         inner[good, 1] = hi_v - length * tu[k:][ok]
-        straight[curved[~ok]] = True
+        straight[curved[~ok]] = True  # distrusted tangents and flat edges alike
     return MeshEdges(nv, keys, ends, counts, straight, inner)

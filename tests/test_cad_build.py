@@ -1,0 +1,151 @@
+"""build_shape on hand-built decompositions: topology, exact vertices, closure, orientation."""
+import numpy as np
+import pytest
+
+import cad_helpers as H
+from freecad.quadpatch.core.model import MeshError
+
+try:
+    from freecad.quadpatch.fcenv import load_part
+    Part = load_part()
+except ImportError:  # pragma: no cover - FreeCAD missing
+    pytest.skip("FreeCAD is not available", allow_module_level=True)
+
+from freecad.quadpatch.cad import build_shape  # noqa: E402
+
+
+def _max_vertex_distance(res, dec):
+    """Largest OCC distance of a patch's grid vertex from its face (independent of the surface parameters)."""
+    worst = 0.0
+    for face, p in zip(res.shape.Faces, res.face_patch):
+        if p < 0:
+            continue
+        for vid in np.unique(dec.patches[p].grid):
+            worst = max(worst, face.distToShape(Part.Vertex(*dec.vertices[vid]))[0])
+    return worst
+
+
+def _diag(dec):
+    return float(np.linalg.norm(dec.vertices.max(0) - dec.vertices.min(0)))
+
+
+@pytest.mark.parametrize("degree", [3, 1])
+def test_open_sheet_with_t_junctions_is_one_valid_shell_with_the_mesh_boundary_free(degree):
+    dec = H.sheet()
+    res = build_shape(dec, degree=degree)
+    s = res.shape
+    assert isinstance(s, Part.Shell)
+    assert s.isValid()
+    assert len(s.Faces) == 3 + len(dec.leftover_triangles)
+    assert res.report["faces"] == len(s.Faces) and res.report["shells"] == 1 and res.report["solids"] == 0
+    free = s.getFreeEdges().Edges
+    # the sheet's boundary is 2 * (6 + 8) unit-spaced-in-xy mesh edges, all straight
+    V, T = dec.vertices, dec.triangles
+    e = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    uniq, cnt = np.unique(e, axis=0, return_counts=True)
+    boundary = uniq[cnt == 1]
+    mesh_len = np.linalg.norm(V[boundary[:, 0]] - V[boundary[:, 1]], axis=1).sum()
+    assert sum(x.Length for x in free) == pytest.approx(mesh_len, rel=1e-9)
+    bverts = set(boundary.ravel().tolist())
+    for x in free:
+        for v in x.Vertexes:
+            d = np.linalg.norm(V - np.array([v.X, v.Y, v.Z]), axis=1)
+            assert d.min() < 1e-12 and int(d.argmin()) in bverts
+    assert res.report["free_mesh_edges"] == len(boundary)
+    assert _max_vertex_distance(res, dec) <= 1e-9 * _diag(dec)
+
+
+def test_face_patch_follows_the_shape_faces():
+    dec = H.sheet()
+    res = build_shape(dec)
+    for face, p in zip(res.shape.Faces, res.face_patch):
+        if p < 0:
+            assert face.Surface.TypeId == "Part::GeomPlane" and len(face.Edges) == 3
+        else:
+            m, n = dec.patches[p].shape
+            assert face.Surface.TypeId == "Part::GeomBSplineSurface"
+            assert face.ParameterRange == pytest.approx((0, m, 0, n))
+
+
+def test_t_junction_faces_share_edges_not_copies():
+    """The top patch's lower side meets two patches and two triangles: every such join is one shared TopoDS edge."""
+    res = build_shape(H.sheet())
+    faces = res.shape.Faces
+    uses = {}
+    for fi, f in enumerate(faces):
+        for e in f.Edges:
+            uses.setdefault(e.hashCode(), set()).add(fi)
+    top_edges = [e for e in faces[0].Edges if len(uses[e.hashCode()]) == 2]
+    neighbours = set().union(*(uses[e.hashCode()] for e in top_edges)) - {0}
+    assert {1, 2} <= neighbours and any(res.face_patch[n] < 0 for n in neighbours)
+
+
+@pytest.mark.parametrize("degree", [3, 1])
+@pytest.mark.parametrize("maker", [lambda: H.cube(k=4), lambda: H.cube(k=6, sphere=True), H.torus,
+                                   lambda: H.torus(halves=True)], ids=["cube", "cubesphere", "torus", "tube-halves"])
+def test_closed_inputs_give_one_valid_solid_without_free_edges(maker, degree):
+    dec = maker()
+    res = build_shape(dec, degree=degree)
+    s = res.shape
+    assert isinstance(s, Part.Solid)
+    assert s.isValid() and s.isClosed()
+    assert len(s.Shells) == 1 and s.Shells[0].isClosed()
+    assert len(s.Shells[0].getFreeEdges().Edges) == 0
+    assert res.report["closed"] and res.report["valid"] and res.report["free_edges"] == 0
+    assert s.Volume > 0  # outward orientation (OCC's estimate is rough but has the right sign)
+    assert res.report["volume"] > 0
+    assert _max_vertex_distance(res, dec) <= 1e-9 * _diag(dec)
+    assert res.report["max_vertex_distance"] <= 1e-9 * _diag(dec)
+    assert res.report["max_gap"] <= 1e-9 * _diag(dec)
+    if degree == 1:  # bilinear cells stay within a hair of their two triangles
+        assert res.report["volume_error"] < 1e-3
+
+
+def test_volume_of_a_fine_closed_surface_is_within_half_a_percent():
+    # 96 x 48 quads: the mesh itself is within 0.4 % of the torus it samples
+    res = build_shape(H.torus(m=96, n=48), check=False)
+    assert res.report["volume_error"] < 0.005
+
+
+def test_report_volume_agrees_with_a_tessellation_of_the_solid():
+    res = build_shape(H.torus(m=24, n=12), check=False)
+    pts, tris = res.shape.tessellate(0.02)
+    P = np.array([(p.x, p.y, p.z) for p in pts])[np.asarray(tris)]
+    vol = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2])).sum() / 6
+    assert vol == pytest.approx(res.report["volume"], rel=5e-3)
+    assert abs(vol - res.report["mesh_volume"]) > abs(vol - res.report["volume"])
+
+
+def test_periodic_torus_is_a_single_periodic_face():
+    res = build_shape(H.torus())
+    (face,) = res.shape.Faces
+    assert face.Surface.isUPeriodic() and face.Surface.isVPeriodic()
+    # two seam edges, each used twice (forward and reversed) by the face's one wire
+    assert len(face.Edges) == 2 and len(face.OuterWire.OrderedEdges) == 4
+
+
+def test_two_components_give_a_compound_of_two_solids():
+    dec = H.two_components()
+    res = build_shape(dec)
+    s = res.shape
+    assert isinstance(s, Part.Compound)
+    assert len(s.Solids) == 2 and all(x.isValid() and x.isClosed() for x in s.Solids)
+    assert res.report["solids"] == 2 and res.report["shells"] == 2
+    assert res.report["volume"] == pytest.approx(H.mesh_volume(dec), rel=1e-9)
+
+
+def test_without_triangles_the_closed_cube_is_an_open_shell_around_the_hole():
+    dec = H.cube(k=4)
+    res = build_shape(dec, keep_triangles=False)
+    assert isinstance(res.shape, Part.Shell) and res.shape.isValid()
+    assert res.report["triangle_faces"] == 0 and not res.report["closed"]
+    # the two leftover cells of the +z side: their 6 outer sides are the hole
+    assert res.report["free_mesh_edges"] == 6
+    assert len(res.shape.getFreeEdges().Edges) == res.report["free_edges"]
+
+
+def test_bad_input():
+    with pytest.raises(MeshError):
+        build_shape("not a decomposition")
+    with pytest.raises(MeshError):
+        build_shape(H.sheet(), degree=2)

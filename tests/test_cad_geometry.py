@@ -1,0 +1,141 @@
+"""The CAD layer's numpy half (no FreeCAD): canonical edge curves, patch nets, BRep topology."""
+import copy
+
+import numpy as np
+import pytest
+
+import cad_helpers as H
+from freecad.quadpatch.cad.edgecurves import build_mesh_edges
+from freecad.quadpatch.cad.patchsurface import evaluate_net, net_flux_volume, patch_net
+from freecad.quadpatch.cad.topology import assemble
+from freecad.quadpatch.core.model import MeshError, Patch
+
+
+def _boundary_rows(net, m, n):
+    """Bezier boundary poles of a (non-periodic, degree 3) net, side by side in CCW order."""
+    P = net.poles
+    return [P[:, 0], P[-1, :], P[::-1, -1], P[0, ::-1]]
+
+
+def test_grid_vertices_are_poles_and_on_the_surface():
+    dec = H.sheet()
+    e = build_mesh_edges(dec.vertices, dec.triangles, dec.leftover_triangles)
+    for p in dec.patches:
+        net = patch_net(p.grid, dec.vertices, e)
+        m, n = p.shape
+        assert net.poles.shape == (3 * m + 1, 3 * n + 1, 3)
+        assert np.array_equal(net.poles[::3, ::3], dec.vertices[p.grid])
+        u, v = np.meshgrid(np.arange(m + 1.0), np.arange(n + 1.0), indexing="ij")
+        assert np.allclose(evaluate_net(net, u, v), dec.vertices[p.grid], atol=1e-12)
+
+
+def test_neighbouring_patches_share_bit_identical_boundary_poles():
+    """Patch 0's lower side meets patches 1 and 2 (a T-junction): the poles along it must be the same numbers."""
+    dec = H.sheet()
+    e = build_mesh_edges(dec.vertices, dec.triangles, dec.leftover_triangles)
+    nets = [patch_net(p.grid, dec.vertices, e) for p in dec.patches]
+    top = nets[0].poles[-1]           # row 3 of the sheet, columns 0..8, poles 0..24
+    left = nets[1].poles[0]           # row 3, columns 0..4
+    mid = nets[2].poles[0]            # row 3, columns 4..6
+    assert np.array_equal(top[:13], left)
+    assert np.array_equal(top[12:19], mid)
+    # the boundary is curved (not a polyline) away from the leftover triangles...
+    chord = (top[0] + top[3]) / 2
+    assert np.linalg.norm((top[1] + top[2]) / 2 - chord) > 1e-4
+    # ...and straight where it borders the leftover triangles (columns 6..8)
+    for k in (18, 21):
+        a, b = top[k], top[k + 3]
+        assert np.allclose(top[k + 1], a + (b - a) / 3, atol=1e-14)
+        assert np.allclose(top[k + 2], a + 2 * (b - a) / 3, atol=1e-14)
+
+
+def test_edge_curves_do_not_depend_on_vertex_order_of_the_query():
+    dec = H.cube(k=4, sphere=True)
+    e = build_mesh_edges(dec.vertices, dec.triangles)
+    a, b = dec.triangles[:, 0], dec.triangles[:, 1]
+    fwd = e.controls(a, b)
+    back = e.controls(b, a)
+    assert np.array_equal(fwd, back[:, ::-1])
+
+
+def test_flat_regions_and_creases_stay_straight():
+    dec = H.cube(k=4, sphere=False)
+    e = build_mesh_edges(dec.vertices, dec.triangles)
+    assert e.straight.all()
+
+
+def test_periodic_net_drops_the_repeated_row_and_closes():
+    dec = H.torus(m=12, n=6)
+    e = build_mesh_edges(dec.vertices, dec.triangles)
+    p = dec.patches[0]
+    net = patch_net(p.grid, dec.vertices, e, periodic=p.periodic)
+    assert net.uperiodic and net.vperiodic
+    assert net.poles.shape == (36, 18, 3)
+    assert net.umults == [3] * 13 and net.vmults == [3] * 7
+    # evaluating at the seam from both sides gives the same points
+    v = np.linspace(0, 6, 13)
+    assert np.allclose(evaluate_net(net, np.zeros_like(v), v), evaluate_net(net, np.full_like(v, 12.0), v), atol=1e-12)
+
+
+def test_degree_one_net_is_the_grid():
+    dec = H.sheet()
+    e = build_mesh_edges(dec.vertices, dec.triangles, degree=1)
+    p = dec.patches[0]
+    net = patch_net(p.grid, dec.vertices, e, degree=1)
+    assert np.array_equal(net.poles, dec.vertices[p.grid])
+    assert net.umults == [2, 1, 1, 2]
+
+
+def test_flux_volume_of_a_closed_net_set_matches_the_mesh_for_flat_faces():
+    dec = H.cube(k=3, split=False)
+    e = build_mesh_edges(dec.vertices, dec.triangles)
+    vol = sum(net_flux_volume(patch_net(p.grid, dec.vertices, e)) for p in dec.patches)
+    assert abs(abs(vol) - H.mesh_volume(dec)) < 1e-9
+
+
+@pytest.mark.parametrize("maker", [H.sheet, H.cube, H.torus, H.two_components])
+def test_assembly_is_deterministic_and_leaves_the_input_alone(maker):
+    dec = maker()
+    before = copy.deepcopy(dec)
+    a = assemble(dec)
+    b = assemble(maker())
+    assert a.text == b.text
+    assert np.array_equal(dec.vertices, before.vertices) and np.array_equal(dec.triangles, before.triangles)
+    for p, q in zip(dec.patches, before.patches):
+        assert np.array_equal(p.grid, q.grid)
+
+
+def test_assembly_counts_for_the_sheet():
+    dec = H.sheet()
+    a = assemble(dec)
+    assert a.face_patch == [0, 1, 2] + [-1] * len(dec.leftover_triangles)
+    # the free boundary is the sheet's own boundary: 2 * (6 + 8) mesh edges
+    assert a.free_mesh_edges == 28
+    assert a.nonmanifold_segments == 0 and a.inconsistent_segments == 0
+    assert len(a.components) == 1 and not a.components[0]["closed"]
+    assert assemble(dec, keep_triangles=False).face_patch == [0, 1, 2]
+
+
+def test_closed_inputs_close_and_enclose_the_right_volume():
+    for dec in (H.cube(), H.two_components()):
+        a = assemble(dec, degree=1)
+        assert all(c["closed"] for c in a.components)
+        assert a.free_segments == 0 and a.inconsistent_segments == 0
+        assert a.volume == pytest.approx(H.mesh_volume(dec), rel=1e-12)
+
+
+def test_bad_input_raises_mesh_error():
+    dec = H.sheet()
+    with pytest.raises(MeshError):
+        assemble(dec, degree=2)
+    bad = H.sheet()
+    bad.patches[0] = Patch(grid=bad.patches[0].grid, triangles=bad.patches[0].triangles, periodic=(True, False))
+    with pytest.raises(MeshError):
+        assemble(bad)
+    empty = H.sheet(blocks=())
+    with pytest.raises(MeshError):
+        assemble(empty, keep_triangles=False)
+    holey = H.sheet()
+    holey.patches[0] = Patch(grid=holey.patches[0].grid[:, ::2].copy(), triangles=holey.patches[0].triangles)
+    with pytest.raises((MeshError, ValueError)):
+        assemble(holey)
