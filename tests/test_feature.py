@@ -78,11 +78,14 @@ def test_make_patches_builds_the_shape_and_results_from_the_mesh(layers, doc):
 
 
 def test_keywords_follow_the_core_and_properties_take_degrees(layers, doc):
-    obj = make_patches(add_mesh(doc), q_max=1.0, phi_min=2.5, method="improved", min_polygon_quads=3,
-                       periodic=False, degree=2, keep_triangles=False)
+    defaults = feature.Params()
+    assert defaults.method != "paper" and defaults.min_patch_quads != 4 and defaults.periodic
+    obj = make_patches(add_mesh(doc), q_max=1.0, phi_min=2.5, method="paper", min_polygon_quads=3,
+                       min_patch_quads=4, periodic=False, degree=2, keep_triangles=False)
     params = layers.CALLS[-1][2]
     assert params.q_max == pytest.approx(1.0) and params.phi_min == pytest.approx(2.5)
-    assert (params.method, params.min_polygon_quads, params.periodic) == ("improved", 3, False)
+    assert (params.method, params.min_polygon_quads, params.min_patch_quads, params.periodic) == \
+        ("paper", 3, 4, False)
     assert feature.parameters(obj)["Qmax"] == pytest.approx(math.degrees(1.0))
     assert obj.Degree == 2 and obj.Faces == 2  # no triangle faces kept
     obj2 = make_patches(add_mesh(doc, name="Other"), Qmax=45.0)
@@ -146,6 +149,32 @@ def test_unlinking_the_source_reports_it(layers, doc):
     assert "no source mesh" in obj.Status and obj.Shape.isNull()
 
 
+def test_defaults_are_the_core_s_and_the_preferences_page_shows_them():
+    import xml.etree.ElementTree as ET
+    core = feature.Params()
+    defaults = {p[0]: p[4] for p in feature.PARAMETERS}
+    assert defaults["Qmax"] == pytest.approx(math.degrees(core.q_max))
+    assert defaults["PhiMin"] == pytest.approx(math.degrees(core.phi_min))
+    assert (defaults["Method"], defaults["MinPolygonQuads"], defaults["MinPatchQuads"], defaults["Periodic"]) == \
+        (core.method, core.min_polygon_quads, core.min_patch_quads, core.periodic)
+    ui = ET.parse(os.path.join(HERE, "..", "resources", "ui", "preferences.ui"))
+    shown = {}
+    for w in ui.iter("widget"):
+        props = {p.get("name"): p[0].text for p in w.findall("property")}
+        if "prefEntry" not in props:
+            continue
+        assert props["prefPath"] == "Mod/QuadPatch"
+        if "value" in props:
+            shown[props["prefEntry"]] = float(props["value"])
+        elif "checked" in props:
+            shown[props["prefEntry"]] = props["checked"] == "true"
+        else:
+            items = [i[0][0].text for i in w.findall("item")]
+            assert items == list(feature.METHODS)
+            shown[props["prefEntry"]] = items[int(props.get("currentIndex", 0))]
+    assert shown == defaults
+
+
 def test_proxy_state_is_json_safe():
     proxy = feature.QuadPatchFeature.__new__(feature.QuadPatchFeature)
     state = proxy.dumps()
@@ -204,11 +233,12 @@ def test_creation_and_edits_undo_and_redo(layers, doc):
 def test_preferences_give_the_defaults(layers, doc):
     grp = FreeCAD.ParamGet(feature.PREFERENCES)
     grp.SetFloat("Qmax", 60.0)
-    grp.SetInt("Method", 1)
+    grp.SetInt("Method", feature.METHODS.index("paper"))
     grp.SetBool("KeepTriangles", False)
     try:
         obj = make_patches(add_mesh(doc))
-        assert obj.Qmax.Value == pytest.approx(60.0) and obj.Method == "improved" and obj.KeepTriangles is False
+        assert feature.Params().method != "paper"
+        assert obj.Qmax.Value == pytest.approx(60.0) and obj.Method == "paper" and obj.KeepTriangles is False
         obj2 = make_patches(add_mesh(doc, name="Other"), keep_triangles=True)   # explicit beats preference
         assert obj2.KeepTriangles is True
     finally:

@@ -239,8 +239,8 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert g["value"] == 42 and g["raised"] == "bad on purpose"
     assert g["ticks_while_working"] >= 1, "the GUI processed no events while the worker ran"
 
-    assert r["preferences"]["widgets"] == sorted(["Qmax", "PhiMin", "Method", "MinPolygonQuads", "Periodic",
-                                                  "Degree", "KeepTriangles"])
+    assert r["preferences"]["widgets"] == sorted(["Qmax", "PhiMin", "Method", "MinPolygonQuads", "MinPatchQuads",
+                                                  "Periodic", "Degree", "KeepTriangles"])
 
 
 @needs_gui

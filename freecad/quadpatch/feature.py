@@ -9,7 +9,7 @@ FreeCADGui; the view provider is attached only when the GUI is up.
 import math
 
 from .fcenv import load_freecad
-from .core.model import MeshError, Params
+from .core.model import METHODS, MeshError, Params
 
 FreeCAD = load_freecad()
 import Part  # noqa: E402  (must follow FreeCAD)
@@ -25,22 +25,28 @@ PREFERENCES = "User parameter:BaseApp/Preferences/Mod/QuadPatch"
 _READ_ONLY, _HIDDEN, _OUTPUT = 1, 4, 8
 
 # name, type, group, tooltip, default.  Angles are degrees in the document
-# (FreeCAD's unit for App::PropertyAngle) and radians in the core.
+# (FreeCAD's unit for App::PropertyAngle) and radians in the core.  The
+# decomposition's defaults are the core's own (Params()).
+_CORE = Params()
 PARAMETERS = (
     ("Qmax", "App::PropertyAngle", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "Largest quad quality Q (Eq. 1 of the paper) that may be formed; "
-                       "the paper uses 90 degrees. Larger values form more, less regular quads."), 90.0),
+                       "the paper uses 90 degrees. Larger values form more, less regular quads."),
+     math.degrees(_CORE.q_max)),
     ("PhiMin", "App::PropertyAngle", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "Smallest dihedral angle between the two triangles of a quad; "
-                       "sharper folds are never merged. The paper uses 150 degrees."), 150.0),
+                       "sharper folds are never merged. The paper uses 150 degrees."), math.degrees(_CORE.phi_min)),
     ("Method", "App::PropertyEnumeration", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "'paper' reproduces the published method, "
-                       "'improved' is QuadPatch's own refinement."), "paper"),
+                       "'improved' is QuadPatch's own refinement."), _CORE.method),
     ("MinPolygonQuads", "App::PropertyInteger", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "Quad regions with fewer quads are dropped and their "
-                       "triangles left over."), 2),
+                       "triangles left over."), _CORE.min_polygon_quads),
+    ("MinPatchQuads", "App::PropertyInteger", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "Patches with fewer quads are dissolved into leftover triangles "
+                       "(1 keeps every patch)."), _CORE.min_patch_quads),
     ("Periodic", "App::PropertyBool", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Allow patches that close on themselves (tubes, tori)."), True),
+     QT_TRANSLATE_NOOP("App::Property", "Allow patches that close on themselves (tubes, tori)."), _CORE.periodic),
     ("Degree", "App::PropertyInteger", "Surface",
      QT_TRANSLATE_NOOP("App::Property", "Degree of each patch's B-spline surface: 1 (bilinear) "
                        "or 3 (bicubic)."), 3),
@@ -49,7 +55,6 @@ PARAMETERS = (
                        "shape stays closed."), True),
 )
 PARAMETER_NAMES = tuple(p[0] for p in PARAMETERS)
-METHODS = ("paper", "improved")
 DEGREES = (1, 3)   # what cad.build_shape builds: bilinear or bicubic faces
 
 RESULTS = (
@@ -123,6 +128,7 @@ def set_parameters(obj, values):
 
 # make_patches keyword -> property; angles given as keywords are radians like the core's Params.
 _KEYWORDS = {"q_max": "Qmax", "phi_min": "PhiMin", "method": "Method", "min_polygon_quads": "MinPolygonQuads",
+             "min_patch_quads": "MinPatchQuads",
              "periodic": "Periodic", "degree": "Degree", "keep_triangles": "KeepTriangles"}
 
 
@@ -265,7 +271,8 @@ def build(obj):
     if values["Method"] not in METHODS:
         raise MeshError(f"parameter Method must be one of {', '.join(METHODS)}")
     params = Params(q_max=math.radians(values["Qmax"]), phi_min=math.radians(values["PhiMin"]),
-                    min_polygon_quads=int(values["MinPolygonQuads"]), periodic=bool(values["Periodic"]),
+                    min_polygon_quads=int(values["MinPolygonQuads"]), min_patch_quads=int(values["MinPatchQuads"]),
+                    periodic=bool(values["Periodic"]),
                     method=str(values["Method"])).validated()
     vertices, triangles = mesh_to_arrays(source.Mesh)
     degree, keep = int(values["Degree"]), bool(values["KeepTriangles"])

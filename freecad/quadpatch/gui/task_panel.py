@@ -17,6 +17,7 @@ RANGES = {
     "Qmax": (0.0, 360.0, 5.0, 1, " \u00b0"),
     "PhiMin": (0.0, 180.0, 5.0, 1, " \u00b0"),
     "MinPolygonQuads": (1, 100000, 1, None, ""),
+    "MinPatchQuads": (1, 100000, 1, None, ""),
 }
 
 
