@@ -139,6 +139,10 @@ def test_bad_arguments_are_refused_with_a_clear_message(layers, doc):
     names = [o.Name for o in doc.Objects]
     with pytest.raises(MeshError, match="unknown QuadPatch parameter 'qmax'"):
         make_patches(mesh, qmax=1.0)
+    with pytest.raises(MeshError, match="parameter method='fast' is refused"):
+        make_patches(mesh, method="fast")
+    with pytest.raises(MeshError, match="parameter degree='three' is refused"):
+        make_patches(mesh, degree="three")
     assert [o.Name for o in doc.Objects] == names
 
 

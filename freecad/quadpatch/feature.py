@@ -123,7 +123,10 @@ def set_parameters(obj, values):
                                  f"{', '.join(sorted(set(_KEYWORDS) | set(PARAMETER_NAMES)))}")
         if name in ("Qmax", "PhiMin") and key != name:
             value = math.degrees(value)   # keyword arguments follow the core: radians
-        setattr(obj, name, value)
+        try:
+            setattr(obj, name, value)
+        except (TypeError, ValueError) as exc:
+            raise QuadPatchError(f"parameter {key}={value!r} is refused: {exc}") from None
 
 
 # make_patches keyword -> property; angles given as keywords are radians like the core's Params.
