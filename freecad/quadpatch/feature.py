@@ -194,8 +194,7 @@ class QuadPatchFeature:
         return {"type": TYPE, "version": PROXY_VERSION}
 
     def loads(self, state):
-        self.Type = TYPE
-        return None
+        return None      # nothing to restore: the properties are the state
 
     __getstate__ = dumps
     __setstate__ = loads

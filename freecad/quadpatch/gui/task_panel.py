@@ -103,12 +103,25 @@ class QuadPatchTaskPanel:
 
     def apply(self):
         """Write the panel's values and recompute, so the result numbers are live."""
-        values = self.values()
-        if values != feature.parameters(self.obj) or self.obj.Status != "OK":
-            feature.set_parameters(self.obj, values)
-            self.obj.recompute()
+        current = feature.parameters(self.obj)
+        changed = {k: v for k, v in self.values().items() if self._differs(k, v, current[k])}
+        if changed or self.obj.Status != "OK":
+            # Through doCommand so that macro recording has the edit too.
+            doc = f"App.getDocument({self.doc.Name!r})"
+            ref = f"{doc}.getObject({self.obj.Name!r})"
+            for name, value in changed.items():
+                FreeCADGui.doCommand(f"{ref}.{name} = {value!r}")
+            if not changed:
+                FreeCADGui.doCommand(f"{ref}.touch()")    # retry after an error
+            FreeCADGui.doCommand(f"{doc}.recompute()")
             FreeCADGui.updateGui()
         self.show_results()
+
+    def _differs(self, name, shown, value):
+        # A spin box rounds to its decimals: that alone is no change.
+        if isinstance(self.widgets[name], QtGui.QDoubleSpinBox):
+            return abs(shown - value) > 0.5 * 10 ** -self.widgets[name].decimals()
+        return shown != value
 
     # Task dialog interface -------------------------------------------------
     def getStandardButtons(self):
@@ -129,7 +142,7 @@ class QuadPatchTaskPanel:
         if feature.parameters(self.obj) != self.saved:   # nothing to abort when undo is off
             feature.set_parameters(self.obj, self.saved)
         if "Touched" in self.obj.State:
-            self.obj.recompute()
+            self.doc.recompute([self.obj])
         self._close()
         return True
 
