@@ -230,10 +230,13 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert e["active"] and e["ok"] and e["size"] > 1000
 
     b = r["bad_mesh"]
-    assert [x["step"] for x in r["dialogs"]] == ["export"], "the bad mesh is the only dialog"
+    assert [x["step"] for x in r["dialogs"]] == ["export", "bad_mesh"], "only the bad mesh gives dialogs"
     assert len(b["dialogs"]) == 1 and "no triangles" in b["dialogs"][0]["text"]
     assert b["objects_unchanged"] and b["empty_visible"]
     assert "no triangles" in r["report_view"]
+    m = r["mixed"]
+    assert m["sources"] == ["Grid2"] and m["undo"] == ["Decompose mesh into patches"]
+    assert len(m["dialogs"]) == 1 and "Empty: the mesh has no triangles" in m["dialogs"][0]["text"]
 
     g = r["background"]
     assert g["value"] == 42 and g["raised"] == "bad on purpose"

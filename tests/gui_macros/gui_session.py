@@ -192,6 +192,19 @@ def full_session():
     note("bad_mesh", dialogs=DIALOGS[seen:], objects_unchanged=[o.Name for o in doc.Objects] == names,
          empty_visible=empty.ViewObject.Visibility)
 
+    # A good and a bad mesh selected together: the good one gets its feature.
+    good = make_grid_mesh(doc, "Grid2")
+    doc.recompute()
+    before = {o.Name for o in doc.Objects}
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(empty)
+    FreeCADGui.Selection.addSelection(good)
+    seen = len(DIALOGS)
+    FreeCADGui.runCommand("QuadPatch_Decompose")
+    new = sorted({o.Name for o in doc.Objects} - before)
+    sources = [doc.getObject(n).Source.Name for n in new if feature.is_quadpatch(doc.getObject(n))]
+    note("mixed", dialogs=DIALOGS[seen:], sources=sources, undo=list(doc.UndoNames)[:1])
+
     # Long work runs off the GUI thread: events are processed meanwhile, the
     # result and the worker's exceptions come back to this thread.
     from freecad.quadpatch.feature import StageProgress

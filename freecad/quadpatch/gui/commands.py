@@ -46,31 +46,35 @@ class DecomposeCommand:
         return bool(selected_meshes())
 
     def Activated(self):
+        """One feature per selected mesh, all in one transaction; a mesh that fails is reported, the others kept."""
         meshes = selected_meshes()
         doc = meshes[0].Document
         title = tr("QuadPatch", "Decompose mesh into patches")
         doc.openTransaction(title)
-        FreeCADGui.doCommand("from freecad.quadpatch import make_patches")
-        made = []
+        made, failed = [], []
         try:
+            FreeCADGui.doCommand("from freecad.quadpatch import make_patches")
             for mesh in meshes:
                 _status(tr("QuadPatch", "QuadPatch: decomposing {} ...").format(mesh.Label))
-                # doCommand records the line in macros and re-raises the
-                # line's own exception, so a bad mesh arrives as MeshError.
-                FreeCADGui.doCommand(f"make_patches(App.getDocument({doc.Name!r}).getObject({mesh.Name!r}))")
-                made.append(mesh.Label)
-        except feature.MeshError as err:
-            doc.abortTransaction()
-            _status("")
-            report_error(title, str(err))
-            return
+                try:
+                    # doCommand records the line in macros and re-raises the
+                    # line's own exception, so a bad mesh arrives as MeshError
+                    # (make_patches has already taken its feature out again).
+                    FreeCADGui.doCommand(f"make_patches(App.getDocument({doc.Name!r}).getObject({mesh.Name!r}))")
+                    made.append(mesh.Label)
+                except feature.MeshError as err:
+                    failed.append(str(err))
         except Exception:
             doc.abortTransaction()
             _status("")
             raise
-        doc.commitTransaction()
-        doc.recompute()
+        if made:
+            doc.commitTransaction()
+        else:
+            doc.abortTransaction()
         _status(tr("QuadPatch", "QuadPatch: {} feature(s) created").format(len(made)))
+        if failed:
+            report_error(title, "\n".join(failed))
 
 
 class ExportCommand:
