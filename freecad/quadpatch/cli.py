@@ -94,7 +94,11 @@ def write_atomic(path, text):
 
 
 def _progress(stage, fraction):
-    print(f"quadpatch: {stage} done ({fraction:.0%})", file=sys.stderr, flush=True)
+    """One stderr line per stage event: 0 = starting, else done up to fraction."""
+    if fraction <= 0:
+        print(f"quadpatch: {stage} ...", file=sys.stderr, flush=True)
+    else:
+        print(f"quadpatch: {stage} done ({fraction:.0%})", file=sys.stderr, flush=True)
 
 
 def _check_output_path(path, what):
@@ -112,8 +116,8 @@ def cmd_decompose(args):
         _check_output_path(args.json, "--json")
     params = _params(args)
     t0 = time.perf_counter()
-    vertices, triangles = read_mesh(args.mesh)
     _progress("read", 0.0)
+    vertices, triangles = read_mesh(args.mesh)
     dec = decompose(vertices, triangles, params, progress=_progress)
     report = dec.to_dict()
     report["source"] = os.path.abspath(args.mesh)
