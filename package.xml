@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <date>2026-12-12</date>
   <maintainer email="quadpatch@example.org">QuadPatch team</maintainer>
-  <license file="LICENSE">LGPL-2.1-or-later</license>
+  <license>LGPL-2.1-or-later</license>
   <icon>resources/icons/QuadPatch.svg</icon>
   <freecadmin>0.20.0</freecadmin>
   <depend type="python">numpy</depend>

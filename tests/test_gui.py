@@ -107,12 +107,16 @@ def run(cmd, home, out, extra, timeout=240):
     return text
 
 
-def run_gui(tmp_path, how, mode):
+def run_gui(tmp_path, how, mode, **extra):
     home, out = tmp_path / "home", tmp_path / "out"
     home.mkdir()
     out.mkdir()
     install(home, how)
-    extra = {"QUADPATCH_GUI_MODE": mode}
+    if extra.pop("app_document", False) and FREECADCMD:
+        # A document made without the GUI, for the session to open.
+        run([FREECADCMD, os.path.join(MACROS, "app_session.py")], home, out, {})
+        extra["QUADPATCH_APP_DOC"] = str(out / "app.FCStd")
+    extra["QUADPATCH_GUI_MODE"] = mode
     cmd = [XVFB, "-a", "-s", "-screen 0 1280x1024x24", FREECAD, os.path.join(MACROS, "gui_session.py")]
     run(cmd, home, out, extra)
     with open(out / "result.json") as f:
@@ -168,7 +172,7 @@ def close(colour_a, colour_b, tol):
 
 @needs_gui
 def test_gui_session_linked_into_mod(tmp_path):
-    r = run_gui(tmp_path, "linked", "full")
+    r = run_gui(tmp_path, "linked", "full", app_document=True)
     assert r["steps"][-1] == "preferences", r["steps"]
 
     reg = r["registration"]
@@ -225,6 +229,11 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert len(o["colours"]) == o["faces"]
     assert all(close(a, b, 1 / 255 + 1e-6) for a, b in zip(o["colours"], d["colours"])), "colours survive a reopen"
     assert o["recomputed"]["faces"] == d["patches"] == len(o["recomputed"]["colours"])
+
+    if FREECADCMD:
+        a = r["app_document"]
+        assert a["view_proxy"] == "ViewProviderQuadPatch" and a["status"] == "OK"
+        assert a["faces"] == len(a["colours"]) == len(a["face_patch"]) > 1, "coloured per face"
 
     e = r["export"]
     assert e["active"] and e["ok"] and e["size"] > 1000

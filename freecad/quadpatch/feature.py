@@ -187,6 +187,9 @@ class QuadPatchFeature:
 
     def onDocumentRestored(self, obj):
         self.ensure_properties(obj)
+        if FreeCAD.GuiUp:
+            from .gui.view_provider import ensure_view_provider_later
+            ensure_view_provider_later(obj)
 
     # Only JSON-safe state: FreeCAD 0.20 calls __getstate__/__setstate__,
     # 0.21 and later dumps/loads.

@@ -173,6 +173,17 @@ def full_session():
     note("reopen", proxy=type(obj.Proxy).__name__, view_proxy=type(obj.ViewObject.Proxy).__name__,
          degree=obj.Degree, recomputed=faces_and_colours(obj), **reopened)
 
+    # A document written by freecadcmd (no view provider saved) gets ours on opening.
+    app_doc = os.environ.get("QUADPATCH_APP_DOC")
+    if app_doc:
+        other = FreeCAD.openDocument(app_doc)
+        FreeCADGui.updateGui()
+        made = [o for o in other.Objects if feature.is_quadpatch(o)][0]
+        note("app_document", view_proxy=type(made.ViewObject.Proxy).__name__,
+             **faces_and_colours(made))
+        FreeCAD.closeDocument(other.Name)
+        FreeCAD.setActiveDocument(doc.Name)
+
     # Export through the command's own function (the file dialog is Qt's).
     step = os.path.join(OUT, "patches.step")
     FreeCADGui.Selection.clearSelection()

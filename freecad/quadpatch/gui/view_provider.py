@@ -1,6 +1,7 @@
 """View provider of the QuadPatch feature: face colours, icon, double-click to edit."""
 import FreeCAD
 import FreeCADGui
+from PySide import QtCore
 
 from . import icon
 from .colours import face_colours
@@ -74,3 +75,22 @@ class ViewProviderQuadPatch:
 
     __getstate__ = dumps
     __setstate__ = loads
+
+
+def ensure_view_provider(obj):
+    """Give obj our view provider if it has none (a document saved without the GUI, e.g. by freecadcmd)."""
+    try:
+        vobj = obj.ViewObject
+    except ReferenceError:          # deleted meanwhile
+        return False
+    if vobj is None or isinstance(getattr(vobj, "Proxy", None), ViewProviderQuadPatch):
+        return False
+    ViewProviderQuadPatch(vobj)
+    ViewProviderQuadPatch.colour(obj)
+    return True
+
+
+def ensure_view_provider_later(obj):
+    # On restore the GUI side of the document is read after the objects, so
+    # look once it is done, from the event loop.
+    QtCore.QTimer.singleShot(0, lambda: ensure_view_provider(obj))
