@@ -87,8 +87,11 @@ class Grower:
         self.T = topo.tri.ravel().tolist()
         self.NB = topo.nbr.ravel().tolist()
         qual = np.full((m, 3), INF)
-        qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
-        qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
+        cq = self.opts.get("cost")
+        if cq is None:
+            cq = cand.q
+        qual[cand.t[:, 0], cand.k[:, 0]] = cq
+        qual[cand.t[:, 1], cand.k[:, 1]] = cq
         self.Q = qual.ravel().tolist()
         # OPP[t][k]: the vertex of the triangle across edge k that is not on it.
         nb = topo.nbr
@@ -100,6 +103,7 @@ class Grower:
         self.OPP = np.where(nb >= 0, opp, -1).ravel().tolist()
         self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
         self.log = None
+        self.every = False
 
     # ------------------------------------------------------------------ one row
     def extend(self, tks, line, closed):
@@ -162,8 +166,18 @@ class Grower:
                 nback.append(arg)
             cost = ncost
             back.append(nback)
+        if self.every:
+            rows = []
+            for end in range(len(cost)):
+                if cost[end] < INF:
+                    got = self._trace(opts, back, end, cost[end], line, closed, k)
+                    if got is not None:
+                        rows.append(got)
+            return rows
         end = 0 if len(cost) == 1 or cost[0] <= cost[1] else 1
-        total = cost[end]
+        return self._trace(opts, back, end, cost[end], line, closed, k)
+
+    def _trace(self, opts, back, end, total, line, closed, k):
         if total == INF:
             return None
         chosen = [None] * k
@@ -334,9 +348,38 @@ class Grower:
                 turn = (side + 1) % 4
 
 
-def seed_order(topo, cand, how):
+def misalignment(topo, cand, field):
+    """sin^2 of the angle between each candidate's diagonal and a line field
+    (given per welded vertex, (W, 3)); 0 where the field vanishes."""
+    P = topo.points
+    a, d, b, c = cand.corners.T
+    diag = P[b] - P[a]
+    diag /= np.linalg.norm(diag, axis=1)[:, None]
+    n = np.cross(P[d] - P[c], diag)
+    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+    f = field[a] + field[b] * np.sign((field[a] * field[b]).sum(1))[:, None]
+    f = f - (f * n).sum(1)[:, None] * n
+    fl = np.linalg.norm(f, axis=1)
+    cos = np.where(fl > 1e-12, (f * diag).sum(1) / np.maximum(fl, 1e-300), 1.0)
+    return 1.0 - cos ** 2
+
+
+def fixed_field(topo, axis):
+    F = np.zeros(3)
+    if axis == "pca":
+        P = topo.points - topo.points.mean(0)
+        w, V = np.linalg.eigh(P.T @ P)
+        F = V[:, -1]
+    else:
+        F["xyz".index(axis)] = 1.0
+    return np.tile(F, (len(topo.points), 1))
+
+
+def seed_order(topo, cand, how, cost=None):
     if how == "q":
-        return range(len(cand.q))
+        if cost is None:
+            return range(len(cand.q))
+        return np.argsort(cost, kind="stable").tolist()
     nv = len(topo.points)
     val = np.bincount(topo.tri[topo.valid].ravel(), minlength=nv)
     irr = val != 6
@@ -373,6 +416,10 @@ def _tris(p):
 
 def direct_patches(topo: Topology, cand: Candidates, **opts) -> List[Patch]:
     """Grow a patch from every free quad, best quad first."""
+    opts = dict(opts)
+    if opts.get("field"):
+        mis = misalignment(topo, cand, fixed_field(topo, opts["field"]))
+        opts["cost"] = np.round(cand.q + opts.get("lam", 1.0) * mis, 9)
     g = Grower(topo, cand, opts)
     used = g.used
     T0 = cand.t[:, 0].tolist()
@@ -380,11 +427,13 @@ def direct_patches(topo: Topology, cand: Candidates, **opts) -> List[Patch]:
     corners = cand.corners.ravel().tolist()
     rep = topo.rep
     grown = []
-    for r in seed_order(topo, cand, opts.get("seed", "q")):
+    for r in seed_order(topo, cand, opts.get("seed", "q"), opts.get("cost")):
         a, b = T0[r], T1[r]
         if used[a] or used[b]:
             continue
         grown.append(g.grow(g.seed(a, b, corners[4 * r:4 * r + 4])))
+    if opts.get("zones"):
+        grown = (_zones2 if opts.get("peel") else _zones)(g, topo, cand, grown, opts["zones"], opts)
     lim = opts.get("lns", 0)
     if lim:
         grown = (_lns_window if opts.get("window") else _lns)(g, topo, cand, grown, lim, opts)
@@ -557,3 +606,486 @@ def _lns_window(g, topo, cand, grown, lim, opts):
     if opts.get("verbose"):
         print("window tried", stats[0], "accepted", stats[1], "saved", stats[2])
     return grown
+
+
+def _bare_seed(g, t0, t1, corners):
+    a, d, b, c = corners
+    T = g.T
+    v0, v1 = T[3 * t0:3 * t0 + 3], T[3 * t1:3 * t1 + 3]
+    sides = [[(t1, _edge_index(v1, a, d))], [(t1, _edge_index(v1, d, b))],
+             [(t0, _edge_index(v0, c, b))], [(t0, _edge_index(v0, a, c))]]
+    return Growing([[a, d], [c, b]], [[(t0, t1)]], [False, False], sides)
+
+
+def _check_row(p, side, verts, got):
+    w, chosen, total = got
+    closed = p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]
+    core = w[:-1] if closed else w
+    wraps = w == p.opposite(side) and (len(p.grid) if side in (TOP, BOTTOM) else len(p.grid[0])) >= 3
+    if not wraps and (len(set(core)) != len(core) or not verts.isdisjoint(core)):
+        return None
+    return total / len(chosen), w, chosen, wraps
+
+
+def _children(g, p):
+    """Every rectangle one best row larger than p (p's triangles free on entry)."""
+    used = g.used
+    tris = _tris(p)
+    for t in tris:
+        used[t] = 1
+    verts = {x for row in p.grid for x in row}
+    out = []
+    for side in range(4):
+        if p.periodic[0] and side in (TOP, BOTTOM) or p.periodic[1] and side in (LEFT, RIGHT):
+            continue
+        if g.all_rows:
+            g.every = True
+            rows = g.extend(p.sides[side], p.line(side), p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0])
+            g.every = False
+            for row in rows or ():
+                got = _check_row(p, side, verts, row)
+                if got is None:
+                    continue
+                q = _copy(p)
+                g.apply(q, side, got[1], got[2], got[3], set(verts))
+                for c in got[2]:
+                    used[c[2]] = used[c[3]] = 0
+                out.append(q)
+            continue
+        got = g.try_side(p, side, verts, [None] * 4)
+        if got is None:
+            continue
+        q = _copy(p)
+        g.apply(q, side, got[1], got[2], got[3], set(verts))
+        for c in got[2]:
+            used[c[2]] = used[c[3]] = 0
+        out.append(q)
+    for t in tris:
+        used[t] = 0
+    return out
+
+
+def _pack(n, rects, values, incumbent, node_cap, must=0):
+    """Disjoint rectangles (bit masks over n triangles) of greatest total value."""
+    by_tri = [[] for _ in range(n)]
+    for k, r in enumerate(rects):
+        x = r
+        while x:
+            low = x & -x
+            by_tri[low.bit_length() - 1].append(k)
+            x ^= low
+            break   # only the lowest triangle: branching is on the lowest uncovered one
+    for lst in by_tri:
+        lst.sort(key=lambda k: -values[k])
+    dens = max((values[k] / rects[k].bit_count() for k in range(len(rects))), default=0.0)
+    big = max((r.bit_count() for r in rects), default=1)
+    best = [incumbent[0], incumbent[1]]
+    full = 0
+    for r in rects:
+        full |= r
+    nodes = [0]
+
+    def rec(covered, val, chosen):
+        if nodes[0] > node_cap:
+            return
+        nodes[0] += 1
+        free = full & ~covered
+        if not free:
+            if val > best[0] + 1e-12:
+                best[0], best[1] = val, list(chosen)
+            return
+        f = free.bit_count()
+        if val + min(dens * f, f - (f + big - 1) // big) <= best[0] + 1e-12:
+            return
+        low = free & -free
+        i = low.bit_length() - 1
+        for k in by_tri[i]:
+            r = rects[k]
+            if r & covered == 0:
+                chosen.append(k)
+                rec(covered | r, val + values[k], chosen)
+                chosen.pop()
+        if not low & must:
+            rec(covered | low, val, chosen)
+
+    rec(0, 0.0, [])
+    return best[0], best[1], nodes[0]
+
+
+def _zones(g, topo, cand, grown, lim, opts):
+    """Release all small patches; in each connected free region, enumerate
+    the rectangles it holds and pick the best disjoint set exactly."""
+    alpha = opts.get("alpha", 1.0)
+    maxzone = opts.get("maxzone", 120)
+    rect_cap = opts.get("rect_cap", 3000)
+    node_cap = opts.get("node_cap", 20000)
+    used, NB = g.used, g.NB
+    g.all_rows = opts.get("all_rows", False)
+    m = len(topo.tri)
+    owner = [-1] * m
+    for i, p in enumerate(grown):
+        if p.quads <= lim:
+            for t in _tris(p):
+                owner[t] = i
+                used[t] = 0
+    T0 = cand.t[:, 0].tolist()
+    T1 = cand.t[:, 1].tolist()
+    corners = cand.corners.ravel().tolist()
+    rk = np.concatenate([np.arange(len(T0)), np.arange(len(T0))])
+    tt = np.concatenate([cand.t[:, 0], cand.t[:, 1]])
+    o = np.lexsort((rk, tt))
+    tt, rk = tt[o], rk[o]
+    start = np.searchsorted(tt, np.arange(m + 1)).tolist()
+    rk = rk.tolist()
+    seen = bytearray(m)
+    st = [0, 0, 0, 0]
+    out = [p for p in grown if p.quads > lim]
+    for t0 in range(m):
+        if used[t0] or seen[t0]:
+            continue
+        comp = [t0]
+        seen[t0] = 1
+        h = 0
+        while h < len(comp):
+            t = comp[h]
+            h += 1
+            for k in range(3):
+                u = NB[3 * t + k]
+                if u >= 0 and not used[u] and not seen[u]:
+                    seen[u] = 1
+                    comp.append(u)
+        orig = sorted({owner[t] for t in comp if owner[t] >= 0})
+        if not orig:
+            continue
+        st[0] += 1
+        origp = [grown[i] for i in orig]
+        if len(comp) > maxzone or len(orig) < 2 and len(comp) == 2 * origp[0].quads:
+            out.extend(origp)
+            continue
+        local = {t: i for i, t in enumerate(comp)}
+        # enumerate rectangles
+        rects = {}
+        frontier = []
+        for t in comp:
+            for r in rk[start[t]:start[t + 1]]:
+                a, b = T0[r], T1[r]
+                if (a == t or b == t) and not used[a] and not used[b]:
+                    key = (1 << local[a]) | (1 << local[b])
+                    if key not in rects:
+                        p = _bare_seed(g, a, b, corners[4 * r:4 * r + 4])
+                        rects[key] = p
+                        frontier.append(p)
+        over = False
+        while frontier and not over:
+            p = frontier.pop()
+            for q in _children(g, p):
+                key = 0
+                for t in _tris(q):
+                    key |= 1 << local[t]
+                if key not in rects:
+                    rects[key] = q
+                    frontier.append(q)
+                    if len(rects) > rect_cap:
+                        over = True
+                        break
+        if over:
+            st[3] += 1
+            out.extend(origp)
+            continue
+        keys = list(rects)
+        values = [alpha * k.bit_count() - 1.0 - 1e-6 * 0 for k in keys]
+        # incumbent: the original small patches
+        ival = 0.0
+        ichosen = []
+        kidx = {k: i for i, k in enumerate(keys)}
+        ok = True
+        for p in origp:
+            key = 0
+            for t in _tris(p):
+                key |= 1 << local[t]
+            if key not in kidx:
+                ok = False
+                break
+            ichosen.append(kidx[key])
+            ival += values[kidx[key]]
+        if not ok:
+            ival, ichosen = -1.0, []
+        val, chosen, nodes = _pack(len(comp), keys, values, (ival, ichosen), node_cap)
+        st.append(nodes)
+        if not ok and val < 0:
+            out.extend(origp)
+            continue
+        if chosen != ichosen:
+            st[1] += 1
+            st[2] += len(origp) - len(chosen)
+        out.extend(rects[keys[k]] for k in chosen)
+    for p in out:
+        for t in _tris(p):
+            used[t] = 1
+    if opts.get("verbose"):
+        nodes = sorted(st[4:])
+        print("zones", st[0], "changed", st[1], "saved", st[2], "overcap", st[3], "nodes", sum(nodes), nodes[-10:])
+    return out
+
+
+def _make(g, grid, cells, periodic):
+    """A Growing for a grid whose cells are known (sides re-derived)."""
+    T = g.T
+
+    def edge(cell, u, v):
+        for t in cell:
+            tv = T[3 * t:3 * t + 3]
+            if u in tv and v in tv:
+                return (t, _edge_index(tv, u, v))
+        raise AssertionError("side edge not in its cell")
+
+    rows, cols = len(cells), len(cells[0])
+    top = [edge(cells[0][j], grid[0][j], grid[0][j + 1]) for j in range(cols)]
+    bottom = [edge(cells[-1][j], grid[-1][j], grid[-1][j + 1]) for j in range(cols)]
+    left = [edge(cells[i][0], grid[i][0], grid[i + 1][0]) for i in range(rows)]
+    right = [edge(cells[i][-1], grid[i][-1], grid[i + 1][-1]) for i in range(rows)]
+    return Growing(grid, cells, periodic, [top, right, bottom, left])
+
+
+def _peel(g, p, side):
+    """(p without its outer row on side, that row's triangles), or None."""
+    grid, cells = p.grid, p.cells
+    if side in (TOP, BOTTOM):
+        if len(cells) < 2:
+            return None
+        if side == TOP:
+            row, grid2, cells2 = cells[0], grid[1:], cells[1:]
+        else:
+            row, grid2, cells2 = cells[-1], grid[:-1], cells[:-1]
+        tris = [t for c in row for t in c]
+    else:
+        if len(cells[0]) < 2:
+            return None
+        j = 0 if side == LEFT else -1
+        tris = [t for r in cells for t in r[j]]
+        if side == LEFT:
+            grid2, cells2 = [r[1:] for r in grid], [r[1:] for r in cells]
+        else:
+            grid2, cells2 = [r[:-1] for r in grid], [r[:-1] for r in cells]
+    return _make(g, [r[:] for r in grid2], [r[:] for r in cells2], [False, False]), tris
+
+
+def _zones2(g, topo, cand, grown, lim, opts):
+    """Like _zones, but the big patches around a zone give up their outer row
+    facing it and may take back any rows the zone offers (one variant each)."""
+    alpha = opts.get("alpha", 1.0)
+    maxzone = opts.get("maxzone", 120)
+    maxpeel = opts.get("maxpeel", 12)
+    rect_cap = opts.get("rect_cap", 3000)
+    node_cap = opts.get("node_cap", 2000)
+    used, NB = g.used, g.NB
+    g.all_rows = False
+    m = len(topo.tri)
+    grown = list(grown)
+    owner = [-1] * m
+    for i, p in enumerate(grown):
+        for t in _tris(p):
+            owner[t] = i
+        if p.quads <= lim:
+            for t in _tris(p):
+                used[t] = 0
+    small = [p.quads <= lim for p in grown]
+    T0 = cand.t[:, 0].tolist()
+    T1 = cand.t[:, 1].tolist()
+    corners = cand.corners.ravel().tolist()
+    rk = np.concatenate([np.arange(len(T0)), np.arange(len(T0))])
+    tt = np.concatenate([cand.t[:, 0], cand.t[:, 1]])
+    o = np.lexsort((rk, tt))
+    tt, rk = tt[o], rk[o]
+    start = np.searchsorted(tt, np.arange(m + 1)).tolist()
+    rk = rk.tolist()
+    seen = bytearray(m)
+    st = [0, 0, 0, 0, 0]
+    settled = []
+
+    def component(seeds):
+        comp = []
+        for t0 in seeds:
+            if not seen[t0] and not used[t0]:
+                seen[t0] = 1
+                comp.append(t0)
+        h = 0
+        while h < len(comp):
+            t = comp[h]
+            h += 1
+            for k in range(3):
+                u = NB[3 * t + k]
+                if u >= 0 and not used[u] and not seen[u]:
+                    seen[u] = 1
+                    comp.append(u)
+        return comp
+
+    for t0 in range(m):
+        if used[t0] or seen[t0]:
+            continue
+        comp = component([t0])
+        if not any(owner[t] >= 0 and small[owner[t]] for t in comp) or len(comp) > maxzone:
+            continue
+        st[0] += 1
+        # peel the big neighbours' rows facing the zone
+        zset = set(comp)
+        anchors = sorted({owner[NB[3 * t + k]] for t in comp for k in range(3)
+                          if NB[3 * t + k] >= 0 and used[NB[3 * t + k]] and owner[NB[3 * t + k]] >= 0
+                          and not small[owner[NB[3 * t + k]]]})
+        peeled = {}
+        for bi in anchors:
+            b = grown[bi]
+            if b.periodic[0] or b.periodic[1]:
+                continue
+            cur, ptris = b, []
+            for side in range(4):
+                sd = cur.sides[side]
+                if len(sd) > maxpeel:
+                    continue
+                if any(NB[3 * t + k] in zset for t, k in sd):
+                    got = _peel(g, cur, side)
+                    if got is not None:
+                        cur, tr = got
+                        ptris.extend(tr)
+            if ptris:
+                peeled[bi] = (cur, ptris)
+        extra = [t for _, (_, tr) in peeled.items() for t in tr]
+        for t in extra:
+            used[t] = 0
+        for t in comp:
+            seen[t] = 0
+        for t in extra:
+            seen[t] = 0
+        comp2 = component(comp + extra)
+        if len(comp2) > maxzone:
+            for t in comp2:
+                seen[t] = 0
+            for t in extra:
+                used[t] = 1
+            peeled = {}
+            comp2 = component(comp)
+            st[4] += 1
+        comp = comp2
+        anchors = sorted(peeled)
+        na = len(anchors)
+        local = {t: na + i for i, t in enumerate(comp)}
+        ring = [u for t in comp for u in NB[3 * t:3 * t + 3] if u >= 0 and not used[u] and u not in local]
+        for u in ring:
+            used[u] = 3
+        rects = {}
+        frontier = []
+        for t in comp:
+            for r in rk[start[t]:start[t + 1]]:
+                a, b = T0[r], T1[r]
+                if (a == t or b == t) and not used[a] and not used[b] and a in local and b in local:
+                    key = (1 << local[a]) | (1 << local[b])
+                    if key not in rects:
+                        p = _bare_seed(g, a, b, corners[4 * r:4 * r + 4])
+                        rects[key] = (p, -1)
+                        frontier.append(p)
+        over = False
+        while frontier and not over:
+            p = frontier.pop()
+            for q in _children(g, p):
+                key = 0
+                for t in _tris(q):
+                    key |= 1 << local[t]
+                if key not in rects:
+                    rects[key] = (q, -1)
+                    frontier.append(q)
+                    if len(rects) > rect_cap:
+                        over = True
+                        break
+        for ai, bi in enumerate(anchors):
+            core_p, _ = peeled[bi]
+            core = set(_tris(core_p))
+            bit = 1 << ai
+            orig_key = bit
+            for t in _tris(grown[bi]):
+                if t not in core:
+                    orig_key |= 1 << local[t]
+            rects[orig_key] = (grown[bi], bi)
+            if bit not in rects:
+                rects[bit] = (core_p, bi)
+            fr = [core_p]
+            count = 0
+            while fr and not over:
+                p = fr.pop()
+                kids = _children(g, p)
+                for t in core:
+                    used[t] = 1
+                for q in kids:
+                    key = bit
+                    for t in _tris(q):
+                        if t not in core:
+                            key |= 1 << local[t]
+                    if key not in rects:
+                        rects[key] = (q, bi)
+                        fr.append(q)
+                        count += 1
+                        if count > rect_cap:
+                            over = True
+                            break
+        if over:
+            st[3] += 1
+        keys = list(rects)
+        values = [alpha * (k.bit_count() - 1) if rects[k][1] >= 0 else alpha * k.bit_count() - 1.0 for k in keys]
+        kidx = {k: i for i, k in enumerate(keys)}
+        orig_small = sorted({owner[t] for t in comp if owner[t] >= 0 and small[owner[t]]})
+        ichosen = []
+        ok = True
+        for i in orig_small:
+            key = 0
+            for t in _tris(grown[i]):
+                if t not in local:
+                    raise AssertionError(("missing", i, t, used[t], owner[t], seen[t], grown[i].quads, t in comp, len(comp)))
+                key |= 1 << local[t]
+            if key not in kidx:
+                ok = False
+                break
+            ichosen.append(kidx[key])
+        for ai, bi in enumerate(anchors):
+            key = 1 << ai
+            for t in _tris(grown[bi]):
+                if t in local:
+                    key |= 1 << local[t]
+            ichosen.append(kidx[key])
+        ival = sum(values[k] for k in ichosen) if ok else -INF
+        must = (1 << na) - 1
+        val, chosen, nodes = _pack(na + len(comp), keys, values, (ival, ichosen), node_cap, must)
+        if not ok and val == -INF:
+            raise AssertionError("no packing")
+        if sorted(chosen) != sorted(ichosen):
+            st[1] += 1
+            st[2] += len(orig_small) - (len(chosen) - na)
+        for t in comp:
+            used[t] = 0
+            owner[t] = -1
+        for i in orig_small:
+            grown[i] = None
+        settled.extend(comp)
+        for k in chosen:
+            p, bi = rects[keys[k]]
+            if bi >= 0:
+                grown[bi] = p
+                idx = bi
+            else:
+                grown.append(p)
+                small.append(True)
+                idx = len(grown) - 1
+            for t in _tris(p):
+                used[t] = 1
+                owner[t] = idx
+        for u in ring:
+            if used[u] == 3:
+                used[u] = 0
+        # what the zone left over stays out of later zones
+        for t in comp:
+            if not used[t]:
+                used[t] = 2
+    for t in settled:
+        if used[t] == 2:
+            used[t] = 0
+    if opts.get("verbose"):
+        print("zones", st[0], "changed", st[1], "saved", st[2], "overcap", st[3], "toobig", st[4])
+    return [p for p in grown if p is not None]
