@@ -1,11 +1,12 @@
 """Test doubles for the layers under the feature, and a height-field test mesh.
 
-The feature's own behaviour (properties, recompute, undo, save/reopen, errors,
-colours) is tested against these so that its tests do not depend on how well
-the core decomposes; `install()` swaps them in for meshio.mesh_to_arrays,
-core.decompose and cad.build_shape.  The stand-in decomposition cuts the
-height-field grid into rectangular patches and leaves the last column of cells
-over as triangles, which is what a real decomposition of it looks like.
+The feature's own behaviour (properties, recompute, undo, save/reopen, errors)
+is tested against these in tests/test_feature.py so that those tests do not
+depend on how well the core decomposes; `install()` swaps them in for
+meshio.mesh_to_arrays, core.decompose and cad.build_shape.  The stand-in
+decomposition cuts the height-field grid into rectangular patches and leaves
+the last column of cells over as triangles.  The GUI and freecadcmd sessions
+use the real layers, on `folded_mesh()`.
 """
 import sys
 import types
@@ -109,8 +110,8 @@ def build_shape(dec, degree=3, keep_triangles=True, progress=None):
     return types.SimpleNamespace(shape=shape, face_patch=face_patch, report=report)
 
 
-def install(monkeypatch=None):
-    """Put the stand-ins where the feature imports the layers from."""
+def install(monkeypatch):
+    """Put the stand-ins where the feature imports the layers from (undone with the monkeypatch)."""
     import freecad.quadpatch as pkg
     import freecad.quadpatch.core as core
     meshio = types.ModuleType("freecad.quadpatch.meshio")
@@ -118,16 +119,9 @@ def install(monkeypatch=None):
     cad = types.ModuleType("freecad.quadpatch.cad")
     cad.build_shape = build_shape
     for name, module in (("freecad.quadpatch.meshio", meshio), ("freecad.quadpatch.cad", cad)):
-        if monkeypatch:
-            monkeypatch.setitem(sys.modules, name, module)
-            monkeypatch.setattr(pkg, name.rsplit(".", 1)[1], module, raising=False)
-        else:
-            sys.modules[name] = module
-            setattr(pkg, name.rsplit(".", 1)[1], module)
-    if monkeypatch:
-        monkeypatch.setattr(core, "decompose", decompose)
-    else:
-        core.decompose = decompose
+        monkeypatch.setitem(sys.modules, name, module)
+        monkeypatch.setattr(pkg, name.rsplit(".", 1)[1], module, raising=False)
+    monkeypatch.setattr(core, "decompose", decompose)
 
 
 def folded_mesh(nx=8, ny=6, slope=0.8):

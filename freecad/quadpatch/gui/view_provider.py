@@ -21,9 +21,6 @@ class ViewProviderQuadPatch:
         if prop == "FacePatch":
             self.colour(obj)
 
-    def onChanged(self, vobj, prop):
-        pass
-
     @staticmethod
     def colour(obj):
         """Colour every face by its patch; skipped while FacePatch and Shape disagree (mid-recompute)."""
