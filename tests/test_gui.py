@@ -251,8 +251,11 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert g["value"] == 42 and g["raised"] == "bad on purpose"
     assert g["ticks_while_working"] >= 1, "the GUI processed no events while the worker ran"
 
-    assert r["preferences"]["widgets"] == sorted(["Qmax", "PhiMin", "Method", "MinPolygonQuads", "MinPatchQuads",
-                                                  "Periodic", "Degree", "KeepTriangles"])
+    p = r["preferences"]
+    assert "QuadPatch" in p["groups"]
+    assert p["widgets"] == sorted(["Qmax", "PhiMin", "Method", "MinPolygonQuads", "MinPatchQuads",
+                                   "Periodic", "Degree", "KeepTriangles"])
+    assert p["saved_qmax"] == 70.0 and p["new_feature_qmax"] == 70.0
 
 
 @needs_gui

@@ -244,11 +244,29 @@ def full_session():
         raised = str(exc)
     note("background", value=value, ticks_while_working=len(ticks), raised=raised)
 
-    # The preferences page loads with FreeCAD's Pref* widgets.
-    from freecad.quadpatch.gui import RESOURCES
-    ui = FreeCADGui.PySideUic.loadUi(os.path.join(RESOURCES, "ui", "preferences.ui"))
-    note("preferences", widgets=sorted(w.objectName() for w in ui.findChildren(QtGui.QWidget)
-                                       if w.metaObject().className().startswith("Gui::Pref")))
+    # The preferences page is in FreeCAD's Preferences dialog, and what it
+    # saves becomes the default of the next feature.
+    seen = {}
+
+    def edit_preferences():
+        for w in QtGui.QApplication.topLevelWidgets():
+            if isinstance(w, QtGui.QDialog) and w.isVisible() and not isinstance(w, QtGui.QMessageBox):
+                seen["groups"] = [lst.item(i).text() for lst in w.findChildren(QtGui.QListWidget)
+                                  for i in range(lst.count())]
+                widgets = {x.objectName(): x for x in w.findChildren(QtGui.QWidget)
+                           if x.metaObject().className().startswith("Gui::Pref") and x.isVisible()}
+                seen["widgets"] = sorted(widgets)
+                widgets["Qmax"].setValue(70.0)
+                w.accept()
+
+    prefs_timer = QtCore.QTimer()
+    prefs_timer.timeout.connect(edit_preferences)
+    prefs_timer.start(100)
+    FreeCADGui.showPreferences("QuadPatch", 0)
+    prefs_timer.stop()
+    saved = FreeCAD.ParamGet(feature.PREFERENCES).GetFloat("Qmax", -1.0)
+    made = feature.make_patches(make_grid_mesh(doc, "Grid3"))
+    note("preferences", saved_qmax=saved, new_feature_qmax=made.Qmax.Value, **seen)
     FreeCAD.closeDocument(doc.Name)
 
 
