@@ -250,6 +250,7 @@ def test_gui_session_linked_into_mod(tmp_path):
     g = r["background"]
     assert g["value"] == 42 and g["raised"] == "bad on purpose"
     assert g["ticks_while_working"] >= 1, "the GUI processed no events while the worker ran"
+    assert g["cancel_outcome"] == "aborted" and g["cancel_steps"] < 20, "Esc stops the worker"
 
     p = r["preferences"]
     assert "QuadPatch" in p["groups"]

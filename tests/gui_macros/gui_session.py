@@ -242,7 +242,29 @@ def full_session():
         raised = None
     except feature.MeshError as exc:
         raised = str(exc)
-    note("background", value=value, ticks_while_working=len(ticks), raised=raised)
+
+    class AbortingBar(StageProgress):
+        """The user pressing Esc (and confirming) once a third of the work is done."""
+        def show(self, stage, fraction):
+            if fraction >= 0.3:
+                raise FreeCAD.Base.FreeCADAbort("Aborting...")
+            super().show(stage, fraction)
+
+    reached = []
+
+    def counting(progress):
+        for k in range(20):
+            progress("counting", k / 20)
+            reached.append(k)
+            time.sleep(0.05)
+        return "finished"
+
+    try:
+        outcome = run_in_background(counting, AbortingBar("test"))
+    except FreeCAD.Base.FreeCADAbort:
+        outcome = "aborted"
+    note("background", value=value, ticks_while_working=len(ticks), raised=raised,
+         cancel_outcome=outcome, cancel_steps=len(reached))
 
     # The preferences page is in FreeCAD's Preferences dialog, and what it
     # saves becomes the default of the next feature.
