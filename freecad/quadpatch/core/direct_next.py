@@ -432,11 +432,12 @@ def direct_patches(topo: Topology, cand: Candidates, **opts) -> List[Patch]:
         if used[a] or used[b]:
             continue
         grown.append(g.grow(g.seed(a, b, corners[4 * r:4 * r + 4])))
-    if opts.get("zones"):
-        grown = (_zones2 if opts.get("peel") else _zones)(g, topo, cand, grown, opts["zones"], opts)
     lim = opts.get("lns", 0)
     if lim:
         grown = (_lns_window if opts.get("window") else _lns)(g, topo, cand, grown, lim, opts)
+        grown = [p for p in grown if p is not None]
+    if opts.get("zones"):
+        grown = (_zones2 if opts.get("peel") else _zones)(g, topo, cand, grown, opts["zones"], opts)
     patches = []
     for p in grown:
         if p is None:
@@ -759,7 +760,7 @@ def _zones(g, topo, cand, grown, lim, opts):
             continue
         st[0] += 1
         origp = [grown[i] for i in orig]
-        if len(comp) > maxzone or len(orig) < 2 and len(comp) == 2 * origp[0].quads:
+        if len(comp) > maxzone or len(orig) < 2 and len(comp) == 2 * origp[0].quads and alpha * len(comp) > 1:
             out.extend(origp)
             continue
         local = {t: i for i, t in enumerate(comp)}
@@ -1089,3 +1090,57 @@ def _zones2(g, topo, cand, grown, lim, opts):
     if opts.get("verbose"):
         print("zones", st[0], "changed", st[1], "saved", st[2], "overcap", st[3], "toobig", st[4])
     return [p for p in grown if p is not None]
+
+
+def adaptive_candidates(topo: Topology, q_max: float, phi_min: float, phi_floor: float = 2 * math.pi / 3,
+                        feature_edges: int = 20) -> Candidates:
+    """candidate_quads, except that a fold below phi_min which belongs to no
+    feature line (a connected set of at least feature_edges such folds) is
+    taken as noise and allowed down to phi_floor.
+
+    Scanned meshes carry isolated folds that stop every patch crossing them;
+    real creases (fandisk's) are long chains and stay patch boundaries.
+    """
+    from .quality import Q_DECIMALS, quad_quality
+    et, ek = topo.edge_tri, topo.edge_local
+    tri = topo.tri
+    t0, t1 = et[:, 0], et[:, 1]
+    k0, k1 = ek[:, 0], ek[:, 1]
+    a = tri[t0, k0]
+    b = tri[t0, (k0 + 1) % 3]
+    c = tri[t0, (k0 + 2) % 3]
+    d = tri[t1, (k1 + 2) % 3]
+    q, convex = quad_quality(topo.points, a, b, c, d, phi_min)
+    sharp = q == 2 * math.pi
+    if sharp.any() and phi_floor < phi_min:
+        q_floor, _ = quad_quality(topo.points, a, b, c, d, phi_floor)
+        # connected sets of folds (sharing a vertex), by label propagation on vertices
+        sa, sb = a[sharp], b[sharp]
+        nv = len(topo.points)
+        label = np.arange(nv)
+        while True:
+            m = np.minimum(label[sa], label[sb])
+            new = label.copy()
+            np.minimum.at(new, sa, m)
+            np.minimum.at(new, sb, m)
+            new = new[new]
+            if np.array_equal(new, label):
+                break
+            label = new
+        comp = label[sa]
+        size = np.bincount(comp, minlength=nv)[comp]
+        noise = np.flatnonzero(sharp)[size < feature_edges]
+        q = q.copy()
+        q[noise] = q_floor[noise]
+    q = np.round(q, Q_DECIMALS)
+    ok = convex & (q <= q_max)
+    idx = np.flatnonzero(ok)
+    order = idx[np.argsort(q[idx], kind="stable")]
+    return Candidates(
+        t=np.stack([t0[order], t1[order]], axis=1),
+        corners=np.stack([a[order], d[order], b[order], c[order]], axis=1),
+        q=q[order],
+        k=np.stack([k0[order], k1[order]], axis=1),
+        considered=len(q),
+        refused=len(q) - len(idx),
+    )
