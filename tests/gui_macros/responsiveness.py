@@ -20,8 +20,8 @@ bar = FreeCADGui.getMainWindow().statusBar()
 def tick():
     ticks.append(time.time())
     text = bar.currentMessage()
-    if text and (not messages or messages[-1] != text):
-        messages.append(text)
+    if text and (not messages or messages[-1][1] != text):
+        messages.append((round(ticks[-1] - start, 2), text))
 
 
 FreeCADGui.activateWorkbench("QuadPatchWorkbench")
@@ -32,8 +32,8 @@ doc.recompute()
 FreeCADGui.Selection.addSelection(mesh)
 timer = QtCore.QTimer()
 timer.timeout.connect(tick)
-timer.start(50)
 start = time.time()
+timer.start(50)
 ticks.append(start)
 FreeCADGui.runCommand("QuadPatch_Decompose")
 end = time.time()
@@ -41,8 +41,10 @@ ticks.append(end)
 timer.stop()
 obj = [o for o in doc.Objects if o.TypeId == "Part::FeaturePython"]
 gaps = [b - a for a, b in zip(ticks, ticks[1:])]
+worst = max(range(len(gaps)), key=gaps.__getitem__)
 result = {"triangles": mesh.Mesh.CountFacets, "seconds": round(end - start, 2),
-          "longest_frozen_seconds": round(max(gaps), 2), "ticks": len(ticks) - 2,
+          "longest_frozen_seconds": round(max(gaps), 2),
+          "longest_frozen_from": round(ticks[worst] - start, 2), "ticks": len(ticks) - 2,
           "status_messages": messages, "status": obj[0].Status if obj else None,
           "faces": obj[0].Faces if obj else None}
 with open(os.path.join(OUT, "responsiveness.json"), "w") as f:
