@@ -31,6 +31,8 @@ INF = math.inf
 # Above this many grid rows + columns, sides are taken in turn.
 ROUND_ROBIN_ABOVE = 48
 TOP, RIGHT, BOTTOM, LEFT = range(4)
+# A set of folds with at most this many edges per vertex is a line (a crease).
+LINE_RATIO = 1.1
 
 
 def _edge_index(tv, p, q):
@@ -717,9 +719,10 @@ def _zones(g, topo, cand, grown, lim, opts):
     """Release all small patches; in each connected free region, enumerate
     the rectangles it holds and pick the best disjoint set exactly."""
     alpha = opts.get("alpha", 1.0)
+    minq = opts.get("minq", 1)
     maxzone = opts.get("maxzone", 120)
     rect_cap = opts.get("rect_cap", 3000)
-    node_cap = opts.get("node_cap", 20000)
+    node_cap = opts.get("node_cap", 2000)
     used, NB = g.used, g.NB
     g.all_rows = opts.get("all_rows", False)
     m = len(topo.tri)
@@ -793,14 +796,16 @@ def _zones(g, topo, cand, grown, lim, opts):
             st[3] += 1
             out.extend(origp)
             continue
-        keys = list(rects)
-        values = [alpha * k.bit_count() - 1.0 - 1e-6 * 0 for k in keys]
+        keys = [k for k in rects if k.bit_count() >= 2 * minq]
+        values = [alpha * k.bit_count() - 1.0 for k in keys]
         # incumbent: the original small patches
         ival = 0.0
         ichosen = []
         kidx = {k: i for i, k in enumerate(keys)}
         ok = True
         for p in origp:
+            if p.quads < minq or alpha * 2 * p.quads <= 1:
+                continue
             key = 0
             for t in _tris(p):
                 key |= 1 << local[t]
@@ -1093,7 +1098,7 @@ def _zones2(g, topo, cand, grown, lim, opts):
 
 
 def adaptive_candidates(topo: Topology, q_max: float, phi_min: float, phi_floor: float = 2 * math.pi / 3,
-                        feature_edges: int = 20) -> Candidates:
+                        feature_edges: int = 50) -> Candidates:
     """candidate_quads, except that a fold below phi_min which belongs to no
     feature line (a connected set of at least feature_edges such folds) is
     taken as noise and allowed down to phi_floor.
@@ -1129,7 +1134,12 @@ def adaptive_candidates(topo: Topology, q_max: float, phi_min: float, phi_floor:
             label = new
         comp = label[sa]
         size = np.bincount(comp, minlength=nv)[comp]
-        noise = np.flatnonzero(sharp)[size < feature_edges]
+        # vertices per set: a crease is a line (about one vertex per edge),
+        # noise is a blob (many more edges than vertices)
+        ends = np.unique(np.concatenate([np.stack([comp, sa], 1), np.stack([comp, sb], 1)]), axis=0)
+        nverts = np.bincount(ends[:, 0], minlength=nv)[comp]
+        feature = (size >= feature_edges) & (size <= LINE_RATIO * nverts)
+        noise = np.flatnonzero(sharp)[~feature]
         q = q.copy()
         q[noise] = q_floor[noise]
     q = np.round(q, Q_DECIMALS)
