@@ -108,8 +108,8 @@ def test_volume_of_a_fine_closed_surface_is_within_half_a_percent():
 
 
 def test_report_volume_agrees_with_a_tessellation_of_the_solid():
-    res = build_shape(H.torus(m=24, n=12), check=False)
-    pts, tris = res.shape.tessellate(0.02)
+    res = build_shape(H.cube(k=6, sphere=True, split=False), check=False)
+    pts, tris = res.shape.tessellate(0.002)
     P = np.array([(p.x, p.y, p.z) for p in pts])[np.asarray(tris)]
     vol = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2])).sum() / 6
     assert vol == pytest.approx(res.report["volume"], rel=5e-3)

@@ -1,0 +1,123 @@
+"""STEP / IGES round trips, the PNG picture, and run_convert end to end."""
+import json
+import os
+import zlib
+
+import numpy as np
+import pytest
+
+import cad_helpers as H
+import meshgen
+
+try:
+    from freecad.quadpatch.fcenv import load_part
+    Part = load_part()
+except ImportError:  # pragma: no cover - FreeCAD missing
+    pytest.skip("FreeCAD is not available", allow_module_level=True)
+
+from freecad.quadpatch.cad import build_shape, export_iges, export_step, render_png  # noqa: E402
+from freecad.quadpatch.cad.convert import run_convert  # noqa: E402
+from freecad.quadpatch.core.model import MeshError  # noqa: E402
+
+
+def _read_png(path):
+    """RGB pixels of a PNG written by render_png (8-bit RGB, filter 0 rows)."""
+    data = open(path, "rb").read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, idat, w, h = 8, b"", None, None
+    while pos < len(data):
+        n = int.from_bytes(data[pos:pos + 4], "big")
+        kind = data[pos + 4:pos + 8]
+        body = data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            w, h = int.from_bytes(body[:4], "big"), int.from_bytes(body[4:8], "big")
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, 1 + 3 * w)
+    assert np.all(raw[:, 0] == 0)
+    return raw[:, 1:].reshape(h, w, 3)
+
+
+@pytest.mark.parametrize("maker", [H.cube, H.torus, H.sheet, H.two_components], ids=["cube", "torus", "sheet", "two"])
+def test_step_round_trip_keeps_a_valid_shape_with_the_same_faces(tmp_path, maker):
+    res = build_shape(maker())
+    path = tmp_path / "out.step"
+    assert export_step(res.shape, str(path)) == str(path)
+    back = Part.read(str(path))
+    assert back.isValid()
+    assert len(back.Faces) == len(res.shape.Faces)
+    assert len(back.Solids) == len(res.shape.Solids)
+    if res.shape.Solids:
+        assert back.isClosed() or all(s.isClosed() for s in back.Solids)
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".quadpatch-")]
+
+
+def test_iges_round_trip_keeps_the_faces(tmp_path):
+    res = build_shape(H.cube())
+    path = tmp_path / "out.igs"
+    export_iges(res.shape, str(path))
+    back = Part.read(str(path))
+    assert len(back.Faces) == len(res.shape.Faces)
+    assert back.isValid()
+
+
+def test_export_into_a_missing_folder_fails_without_leaving_files(tmp_path):
+    res = build_shape(H.cube())
+    with pytest.raises(FileNotFoundError):
+        export_step(res.shape, str(tmp_path / "nope" / "out.step"))
+    assert os.listdir(tmp_path) == []
+
+
+def test_png_is_a_real_picture_with_blue_patches_and_green_triangles(tmp_path):
+    dec = H.sheet()
+    res = build_shape(dec)
+    path = tmp_path / "pic.png"
+    render_png(res.shape, res.face_patch, str(path), size=(320, 240))
+    img = _read_png(path).astype(int)
+    assert img.shape == (240, 320, 3)
+    ink = np.any(img < 250, axis=2)
+    assert 0.15 < ink.mean() < 0.95                      # the object fills a good part of the view
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    assert np.count_nonzero(ink & (b > r + 30) & (b >= g)) > 500      # blue patches
+    assert np.count_nonzero(ink & (g > r + 30) & (g > b + 20)) > 100  # green leftover triangles
+    blues = {tuple(c) for c in img[ink & (b > r + 30)].tolist()}
+    assert len(blues) > 20                                # shaded, several patch colours
+    with pytest.raises(ValueError):
+        render_png(res.shape, res.face_patch[:-1], str(tmp_path / "bad.png"))
+
+
+def _write_torus_obj(path):
+    V, T = meshgen.torus(96, 48)
+    meshgen.write_obj(str(path), V, T)
+
+
+def test_run_convert_writes_every_output_and_an_honest_report(tmp_path):
+    mesh = tmp_path / "torus.obj"
+    _write_torus_obj(mesh)
+    out = {k: str(tmp_path / f"t.{k}") for k in ("step", "igs", "json", "png")}
+    stages = []
+    rep = run_convert(str(mesh), out["step"], iges_path=out["igs"], json_path=out["json"], png_path=out["png"],
+                      progress=lambda s, f: stages.append((s, f)))
+    for p in out.values():
+        assert os.path.getsize(p) > 0
+    on_disk = json.load(open(out["json"]))
+    assert on_disk["faces"] == rep["faces"] and on_disk["closed"] is True and on_disk["valid"] is True
+    assert rep["solids"] == 1 and rep["free_edges"] == 0
+    assert rep["volume_error"] < 0.005
+    assert rep["step_bytes"] == os.path.getsize(out["step"])
+    assert {"read", "step", "iges", "png"} <= {s for s, _ in stages}
+    assert all(0.0 <= f <= 1.0 for _, f in stages)
+    back = Part.read(out["step"])
+    assert back.isValid() and len(back.Faces) == rep["faces"]
+
+
+def test_run_convert_bad_mesh_raises_and_leaves_nothing(tmp_path):
+    bad = tmp_path / "bad.obj"
+    bad.write_text("this is not a mesh\n")
+    step = tmp_path / "out.step"
+    with pytest.raises(MeshError):
+        run_convert(str(bad), str(step), json_path=str(tmp_path / "r.json"))
+    assert sorted(os.listdir(tmp_path)) == ["bad.obj"]
+    with pytest.raises(MeshError):
+        run_convert(str(bad), str(tmp_path / "missing" / "out.step"))
