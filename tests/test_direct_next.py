@@ -1,0 +1,208 @@
+"""The next improved method (core/direct_next.py): zone re-packing and noise folds.
+
+Every decomposition is checked from first principles (tests/invariants.py);
+the packer is checked against brute force, and the re-packing against the
+greedy result it must never make worse.
+"""
+import itertools
+import math
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+import meshgen
+from invariants import check_decomposition
+from freecad.quadpatch.core import direct, direct_next
+from freecad.quadpatch.core.pipeline import _result, make_params
+from freecad.quadpatch.core.quality import candidate_quads
+from freecad.quadpatch.core.topology import build_topology, check_input
+
+SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+Q_MAX, PHI_MIN = math.pi / 2, 5 * math.pi / 6
+FANDISK = os.path.join(os.path.dirname(__file__), "data", "fandisk.obj")
+
+
+def decompose_next(v, t, price=direct_next.LEFTOVER_PRICE, adaptive=True, zone_quads=direct_next.ZONE_PATCH_QUADS,
+                   q_max=Q_MAX, phi_min=PHI_MIN):
+    vv, tt = check_input(v, t)
+    topo = build_topology(vv, tt)
+    if adaptive:
+        cand = direct_next.adaptive_candidates(topo, q_max, phi_min)
+    else:
+        cand = candidate_quads(topo, q_max, phi_min)
+    patches = direct_next.direct_patches(topo, cand, price=price, zone_quads=zone_quads)
+    return _result(vv, tt, make_params(q_max=q_max, phi_min=phi_min), topo, cand, patches, {}, {})
+
+
+def cost(dec, price):
+    """Patches + price * leftover triangles, counting the patches the price
+    dissolves (price * triangles <= 1) as leftover."""
+    kept = [p for p in dec.patches if price * len(p.triangles) > 1]
+    covered = sum(len(p.triangles) for p in kept)
+    return len(kept) + price * (dec.stats["triangles"] - covered)
+
+
+# ----------------------------------------------------------------- the packer
+
+@SETTINGS
+@given(n=st.integers(1, 10), k=st.integers(0, 10), price=st.sampled_from([0.3, 0.4, 1.0]),
+       seed=st.integers(0, 10_000))
+def test_pack_is_optimal(n, k, price, seed):
+    rng = np.random.default_rng(seed)
+    rects = sorted({int(x) for x in rng.integers(1, 1 << n, size=k)})
+    values = [price * r.bit_count() - 1 for r in rects]
+    best = 0.0
+    for size in range(1, len(rects) + 1):
+        for combo in itertools.combinations(range(len(rects)), size):
+            union = 0
+            ok = True
+            for i in combo:
+                if union & rects[i]:
+                    ok = False
+                    break
+                union |= rects[i]
+            if ok:
+                best = max(best, sum(values[i] for i in combo))
+    val, chosen, _ = direct_next.pack(rects, values, (0.0, []), node_cap=10**9)
+    assert val == pytest.approx(best)
+    assert sum(values[i] for i in chosen) == pytest.approx(val)
+    union = 0
+    for i in chosen:
+        assert not union & rects[i]
+        union |= rects[i]
+
+
+def test_pack_keeps_the_incumbent_when_capped():
+    rects = [0b11, 0b110, 0b1100]
+    values = [1.0, 1.0, 1.0]
+    val, chosen, nodes = direct_next.pack(rects, values, (2.0, [0, 2]), node_cap=0)
+    assert (val, chosen, nodes) == (2.0, [0, 2], 0)
+
+
+# ----------------------------------------------------------------- invariants
+
+@SETTINGS
+@given(m=st.integers(1, 14), n=st.integers(1, 14), d=st.sampled_from(meshgen.DIAGONALS), seed=st.integers(0, 999),
+       noise=st.sampled_from([0.0, 0.05, 0.2, 0.35]), price=st.sampled_from([0.4, 1.0]), adaptive=st.booleans())
+def test_property_noisy_grids(m, n, d, seed, noise, price, adaptive):
+    v, t = meshgen.grid(m, n, diagonals=d, seed=seed)
+    v = meshgen.perturb(v, noise, seed=seed)
+    v, t = meshgen.shuffle(v, t, seed=seed)
+    check_decomposition(v, t, decompose_next(v, t, price=price, adaptive=adaptive))
+
+
+@SETTINGS
+@given(kind=st.sampled_from(["cylinder", "torus", "sphere_uv"]), m=st.integers(3, 12), n=st.integers(3, 12),
+       seed=st.integers(0, 999), noise=st.sampled_from([0.0, 0.02, 0.08]), price=st.sampled_from([0.4, 1.0]))
+def test_property_closed_surfaces(kind, m, n, seed, noise, price):
+    v, t = getattr(meshgen, kind)(m, n, seed=seed)
+    v = meshgen.perturb(v, noise, seed=seed)
+    check_decomposition(v, t, decompose_next(v, t, price=price))
+
+
+@SETTINGS
+@given(n=st.integers(1, 40), seed=st.integers(0, 10_000))
+def test_property_random_soup(n, seed):
+    rng = np.random.default_rng(seed)
+    v = rng.integers(0, 3, size=(8, 3)).astype(float)
+    t = rng.integers(0, 8, size=(n, 3))
+    check_decomposition(v, t, decompose_next(v, t, q_max=2 * math.pi, phi_min=0.0))
+
+
+@pytest.mark.parametrize("diagonals", meshgen.DIAGONALS)
+def test_paper_torus_is_still_one_periodic_patch(diagonals):
+    v, t = meshgen.torus(68, 69, diagonals=diagonals, seed=3)
+    dec = decompose_next(v, t)
+    assert check_decomposition(v, t, dec) == 1.0
+    assert len(dec.patches) == 1 and dec.patches[0].periodic == (True, True)
+
+
+def test_deterministic_and_input_untouched():
+    v, t = meshgen.grid(20, 20, seed=4)
+    v = meshgen.perturb(v, 0.3, seed=4)
+    v0, t0 = v.copy(), t.copy()
+    a, b = decompose_next(v, t), decompose_next(v, t)
+    assert np.array_equal(v, v0) and np.array_equal(t, t0)
+    assert len(a.patches) == len(b.patches)
+    for p, q in zip(a.patches, b.patches):
+        assert np.array_equal(p.grid, q.grid) and np.array_equal(p.triangles, q.triangles)
+
+
+# ----------------------------------------------------------------- re-packing never loses
+
+@pytest.mark.parametrize("price", [0.4, 1.0])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_repacking_never_costs_more_than_greedy(price, seed):
+    v, t = meshgen.grid(30, 30, seed=seed)
+    v = meshgen.perturb(v, 0.3, seed=seed)
+    greedy = decompose_next(v, t, price=price, adaptive=False, zone_quads=0)
+    packed = decompose_next(v, t, price=price, adaptive=False)
+    check_decomposition(v, t, packed)
+    assert cost(packed, price) <= cost(greedy, price) + 1e-9
+    if price < 0.5:
+        assert all(p.quads >= 2 for p in packed.patches)
+
+
+def test_greedy_stage_is_direct_py():
+    v, t = meshgen.grid(25, 25, seed=7)
+    v = meshgen.perturb(v, 0.3, seed=7)
+    topo = build_topology(*check_input(v, t))
+    cand = candidate_quads(topo, Q_MAX, PHI_MIN)
+    mine = direct_next.direct_patches(topo, cand, zone_quads=0)
+    theirs = direct.direct_patches(topo, cand)
+    assert [p.triangles.tolist() for p in mine] == [p.triangles.tolist() for p in theirs]
+
+
+def test_fandisk():
+    v, t = meshgen.read_obj(FANDISK)
+    topo = build_topology(*check_input(v, t))
+    base = direct.direct_patches(topo, candidate_quads(topo, Q_MAX, PHI_MIN))
+    base_faces = len(base) + len(t) - sum(len(p.triangles) for p in base)
+    faces = decompose_next(v, t, price=1.0)
+    check_decomposition(v, t, faces)
+    assert faces.stats["cad_faces"] < base_faces
+    dec = decompose_next(v, t)
+    assert check_decomposition(v, t, dec) >= 0.99          # the issue-5 target
+    assert dec.stats["patches"] <= 150
+    assert all(p.quads >= 2 for p in dec.patches)
+
+
+# ----------------------------------------------------------------- noise folds
+
+def _candidate_pairs(cand):
+    return {tuple(sorted(x)) for x in cand.t.tolist()}
+
+
+def test_isolated_fold_is_relaxed_down_to_the_floor_only():
+    def bump(h):
+        return meshgen.grid(10, 10, diagonals="same", height=lambda x, y: np.where((x == 5) & (y == 5), h, 0.0))
+
+    for h in (0.8, 3.0):      # folds of about 140 degrees; and some below 120
+        v, t = bump(h)
+        topo = build_topology(*check_input(v, t))
+        strict = _candidate_pairs(candidate_quads(topo, Q_MAX, PHI_MIN))
+        floor = _candidate_pairs(candidate_quads(topo, Q_MAX, direct_next.PHI_FLOOR))
+        anything = _candidate_pairs(candidate_quads(topo, Q_MAX, 0.0))
+        loose = _candidate_pairs(direct_next.adaptive_candidates(topo, Q_MAX, PHI_MIN))
+        assert loose == floor            # a lone bump is all noise
+        if h == 0.8:
+            assert loose != strict
+        else:
+            assert loose != anything     # folds steeper than the floor stay refused
+    check_decomposition(*bump(0.8), decompose_next(*bump(0.8)))
+
+
+def test_crease_line_stays_a_boundary():
+    # A sheet folded by 40 degrees along a 60-edge grid line: a crease, not noise.
+    slope = math.tan(math.radians(40))
+    v, t = meshgen.grid(60, 12, diagonals="random", seed=2, height=lambda x, y: np.maximum(x - 6, 0) * slope)
+    topo = build_topology(*check_input(v, t))
+    strict = candidate_quads(topo, Q_MAX, PHI_MIN)
+    loose = direct_next.adaptive_candidates(topo, Q_MAX, PHI_MIN)
+    folds = _candidate_pairs(candidate_quads(topo, Q_MAX, 0.0)) - _candidate_pairs(strict)
+    assert len(folds) >= 20                      # the convex pairs across the crease line
+    assert _candidate_pairs(strict) == _candidate_pairs(loose)
+    assert np.array_equal(strict.q, loose.q)
+    check_decomposition(v, t, decompose_next(v, t))
