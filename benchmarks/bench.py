@@ -59,6 +59,8 @@ def parse_args(argv):
                     help="time each decomposition N times and keep the best (the big meshes run once)")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds allowed per job (default 1800)")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write every measurement to this JSON file")
+    ap.add_argument("--tables-from", default=None, metavar="JSON",
+                    help="print the tables of an earlier --json file instead of measuring again")
     ap.add_argument("--decompose", default=None, metavar="MODULE:FUNCTION",
                     help="benchmark another decompose function (e.g. a stand-in while the core is unfinished)")
     return ap.parse_args(argv)
@@ -199,7 +201,8 @@ def cad_table(cad, route):
     stages = stage_names(cad.values())
     table = Table("End to end: QuadPatch STEP vs FreeCAD's own route (Mesh -> makeShapeFromMesh(0.05) -> exportStep)",
                   ["mesh", "triangles"] + [f"QP {s} s" for s in stages] +
-                  ["QP total s", "QP faces", "of which triangles", "shells", "free edges", "closed", "valid",
+                  ["QP total s", "QP faces", "of which triangles", "shells", "free edges", "mesh boundary edges",
+                   "closed", "valid",
                    "max gap", "QP STEP MB", "QP peak MB",
                    "FC read s", "FC shape s", "FC export s", "FC total s", "FC faces", "FC STEP MB", "FC peak MB",
                    "speed-up", "STEP size ratio"],
@@ -210,11 +213,12 @@ def cad_table(cad, route):
         f = route.get(name)
         cells = [name, q.get("triangles")]
         if "error" in q:
-            cells += ["–"] * len(stages) + [short(q["error"])] + ["–"] * 9
+            cells += ["–"] * len(stages) + [short(q["error"])] + ["–"] * 10
         else:
             cells += [seconds(q["stages"].get(s)) for s in stages]
             cells += [seconds(q["seconds"]), q.get("faces"), q.get("triangle_faces"), q.get("shells"),
-                      q.get("free_edges"), q.get("closed"), q.get("valid"), sci(q.get("max_gap")),
+                      q.get("free_edges"), q.get("free_mesh_edges"), q.get("closed"), q.get("valid"),
+                      sci(q.get("max_gap")),
                       mb(q.get("step_bytes")), megabytes(q.get("peak_mb"))]
         if f is None:
             cells += ["not run"] + ["–"] * 6
@@ -306,14 +310,24 @@ def targets_table(results, cad, route):
         measured_here = f is not None and "error" not in f
         ref = f if measured_here else ISSUE3_FREECAD_BUNNY
         source = "this run" if measured_here else "issue 3's figures"
-        check("3", f"bunny end to end ≥ 50× faster than FreeCAD's route ({source})",
-              f"{seconds(q['seconds'])} s vs {seconds(ref['seconds'])} s = {ref['seconds'] / q['seconds']:.0f}×",
-              ref["seconds"] / q["seconds"] >= 50)
+        # The route's time swings with the machine's load, so also compare with issue 3's quiet-machine figure.
+        for label, base in ((source, ref), ("issue 3's 290 s", ISSUE3_FREECAD_BUNNY))[: 2 if measured_here else 1]:
+            check("3", f"bunny end to end ≥ 50× faster than FreeCAD's route ({label})",
+                  f"{seconds(q['seconds'])} s vs {seconds(base['seconds'])} s = {base['seconds'] / q['seconds']:.0f}×",
+                  base["seconds"] / q["seconds"] >= 50)
         if q.get("step_bytes"):
             check("3", f"bunny STEP ≤ 1/10 of FreeCAD's ({source})",
                   f"{mb(q['step_bytes'])} MB vs {mb(ref['step_bytes'])} MB", q["step_bytes"] * 10 <= ref["step_bytes"])
-        check("3", "bunny STEP watertight (closed, valid)", f"closed={q.get('closed')}, valid={q.get('valid')}",
-              None if q.get("closed") is None else bool(q.get("closed")) and bool(q.get("valid")))
+        # The bunny is open (holes in its base): watertight means one valid shell, closed only if the mesh is.
+        mesh_closed = q.get("free_mesh_edges") == 0
+        check("3", "bunny: one valid shell, closed iff the mesh is closed",
+              f"shells={q.get('shells')}, valid={q.get('valid')}, closed={q.get('closed')}, "
+              f"free edges {q.get('free_edges')} (mesh boundary edges {q.get('free_mesh_edges')})",
+              None if q.get("valid") is None else
+              bool(q.get("valid")) and q.get("shells") == 1 and bool(q.get("closed")) == mesh_closed)
+    failed = [name for name, q in cad.items() if "error" in q]
+    if cad:
+        check("3", "every mesh converted to STEP without an error", ", ".join(failed) or "no errors", not failed)
     return table
 
 
@@ -321,6 +335,14 @@ def targets_table(results, cad, route):
 
 def main(argv=None):
     args = parse_args(argv)
+    if args.tables_from:
+        with open(args.tables_from) as fh:
+            saved = json.load(fh)
+        got_methods = {r["method"] for r in saved["core"] if "method" in r}
+        args.method = "both" if len(got_methods) == 2 else (got_methods.pop() if got_methods else "paper")
+        print_tables(args, saved["header"] + f" (tables re-printed from {os.path.basename(args.tables_from)})",
+                     saved["core"], saved["cad"], saved["freecad_route"])
+        return 0
     sources = mesh_sources(args)
     if not sources:
         print("bench: no mesh matches --only", file=sys.stderr)
@@ -348,16 +370,24 @@ def main(argv=None):
             if wants_freecad_route(args, name, triangles_of.get(name)):
                 route[name] = run_job({"kind": "freecad", "name": name, "source": source}, args.timeout)
 
+    header = (f"QuadPatch benchmark, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(started))}, "
+              f"{os.cpu_count()} cores, Python {sys.version.split()[0]}"
+              + (f", decompose={args.decompose}" if args.decompose else "")
+              + (f", best of {args.repeat}" if args.repeat > 1 else ""))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"header": header, "core": results, "cad": cad, "freecad_route": route}, fh, indent=1)
+    print_tables(args, header, results, cad, route)
+    return 0
+
+
+def print_tables(args, header, results, cad, route):
     tables = [core_table(results, m) for m in methods(args)]
     if args.method == "both":
         tables.append(comparison_table(results))
     if cad:
         tables.append(cad_table(cad, route))
     tables.append(targets_table(results, cad, route))
-    header = (f"QuadPatch benchmark, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(started))}, "
-              f"{os.cpu_count()} cores, Python {sys.version.split()[0]}"
-              + (f", decompose={args.decompose}" if args.decompose else "")
-              + (f", best of {args.repeat}" if args.repeat > 1 else ""))
     print(header)
     print()
     for t in tables:
@@ -370,10 +400,6 @@ def main(argv=None):
     for t in tables:
         print(t.markdown())
         print()
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"header": header, "core": results, "cad": cad, "freecad_route": route}, fh, indent=1)
-    return 0
 
 
 if __name__ == "__main__":

@@ -282,8 +282,8 @@ def run_cad(job, row):
 def cad_fields(report):
     """The numbers the CAD table shows, as run_convert's report names them."""
     stages = report.get("seconds")
-    row = {k: report.get(k) for k in ("faces", "patches", "triangle_faces", "shells", "free_edges", "closed",
-                                      "valid", "max_vertex_distance", "max_gap")}
+    row = {k: report.get(k) for k in ("faces", "patches", "triangle_faces", "shells", "free_edges", "free_mesh_edges",
+                                      "closed", "valid", "max_vertex_distance", "max_gap")}
     row["stages"] = {k: float(v) for k, v in stages.items()} if isinstance(stages, dict) else {}
     return row
 
