@@ -179,12 +179,14 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
     """
     used, NB = g.used, g.NB
     m = len(topo.tri)
-    owner = [-1] * m
-    for i, p in enumerate(grown):
-        if p.quads <= zone_quads:
-            for t in _tris(p):
-                owner[t] = i
-                used[t] = 0
+    released = [i for i, p in enumerate(grown) if p.quads <= zone_quads]
+    if not released:
+        return grown
+    owner = {}
+    for i in released:
+        for t in _tris(grown[i]):
+            owner[t] = i
+            used[t] = 0
 
     def worth(p):
         return price * 2 * p.quads > 1
@@ -202,8 +204,8 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
     st = {"zones": 0, "improved": 0, "too_big": 0, "capped": 0}
     out = [p for p in grown if p.quads > zone_quads]
     seen = bytearray(m)
-    for t0 in range(m):
-        if used[t0] or seen[t0]:
+    for t0 in owner:                 # every zone holds a released patch
+        if seen[t0]:
             continue
         comp = [t0]
         seen[t0] = 1
@@ -216,9 +218,7 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
                 if u >= 0 and not used[u] and not seen[u]:
                     seen[u] = 1
                     comp.append(u)
-        orig = [grown[i] for i in sorted({owner[t] for t in comp if owner[t] >= 0})]
-        if not orig:
-            continue
+        orig = [grown[i] for i in sorted({owner[t] for t in comp if t in owner})]
         st["zones"] += 1
         if len(comp) > ZONE_TRIANGLES:
             st["too_big"] += 1
@@ -273,7 +273,7 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
         if sorted(chosen) != sorted(inc):
             st["improved"] += 1
         out.extend(rects[keys[i]] for i in chosen)
-    for p in out:
+    for p in out[len(grown) - len(released):]:
         for t in _tris(p):
             used[t] = 1
     if stats is not None:
