@@ -297,3 +297,25 @@ def test_min_patch_quads_dissolves_small_patches(method):
     assert big.stats["patches"] == sum(1 for p in allp.patches if p.quads >= 4)
     assert big.stats["leftover_triangles"] == allp.stats["leftover_triangles"] + 2 * sum(
         p.quads for p in allp.patches if p.quads < 4)
+
+
+def test_duplicate_points_on_a_seam_are_one_vertex_for_patches_and_triangles():
+    # A tube whose seam vertices are duplicated (as OBJ/STL files often have).
+    v, t = meshgen.cylinder(12, 6, seed=1)
+    copies = len(v)
+    v2 = np.vstack([v, v])
+    t2 = t.copy()
+    t2[::2] += copies        # half the triangles use the second copy of every point
+    dec = decompose(v2, t2)
+    assert check_decomposition(v2, t2, dec) == 1.0
+    used = dec.triangles
+    assert used.max() < copies        # representatives: the smallest index per position
+    edges = {tuple(sorted(e)) for tri in used.tolist() for e in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0]))}
+    for p in dec.patches:
+        g = p.grid
+        for i in range(g.shape[0]):
+            for j in range(g.shape[1] - 1):
+                assert tuple(sorted((g[i, j], g[i, j + 1]))) in edges
+        for i in range(g.shape[0] - 1):
+            for j in range(g.shape[1]):
+                assert tuple(sorted((g[i, j], g[i + 1, j]))) in edges

@@ -102,8 +102,10 @@ class Patch:
 class Decomposition:
     """Result of :func:`freecad.quadpatch.core.decompose`.
 
-    vertices / triangles are the caller's arrays as used (float64 / int64
-    copies; never the caller's own objects).  leftover_triangles holds every
+    vertices is a float64 copy of the caller's vertices.  triangles are the
+    caller's triangles as used (an int64 copy in which every corner is the
+    smallest input index at that corner's position, so duplicate points along
+    a seam are one vertex for patches and triangles alike).  leftover_triangles holds every
     input triangle not covered by a patch, including degenerate ones, so that
     covered + leftover is exactly all triangles.
     """
