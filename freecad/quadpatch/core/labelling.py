@@ -15,7 +15,6 @@ cut open.
 """
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
@@ -144,10 +143,11 @@ OFFS, MOVE = _frame_tables()
 
 class _Builder:
     def __init__(self, sides: QuadSides, nverts: int):
-        self.C = sides.corners.tolist()
+        # Flat lists (4 entries per quad): far cheaper to build than nested ones.
+        self.C = sides.corners.ravel().tolist()
         # Per quad and side: neighbour (or -1) and the MOVE code 8*s + 2*j + rev.
-        self.N = sides.nbr.tolist()
-        self.K = (8 * np.arange(4)[None, :] + 2 * sides.nside + sides.rev).tolist()
+        self.N = sides.nbr.ravel().tolist()
+        self.K = (8 * np.arange(4)[None, :] + 2 * sides.nside + sides.rev).ravel().tolist()
         # Where each vertex sits in the polygon being grown (valid if wpoly == pid).
         self.wpoly = [-1] * nverts
         self.wkey = [0] * nverts
@@ -172,15 +172,16 @@ class _Builder:
         points = poly.points
         pget = points.get
         failed = set()
-        queue = deque([(seed, pack(0, 0), 0)])
-        pop = queue.popleft
+        queue = [(seed, pack(0, 0), 0)]      # breadth-first: read at head, append at tail
         push = queue.append
+        head = 0
         plain = True        # no period yet: positions need no reduction
-        while queue:
-            q, key, f = pop()
+        while head < len(queue):
+            q, key, f = queue[head]
+            head += 1
             if placed[q]:
                 continue
-            cq = C[q]
+            cq = C[4 * q:4 * q + 4]
             if plain:
                 if key in cells:
                     continue
@@ -215,9 +216,10 @@ class _Builder:
                 wpoly[v] = pid
                 wkey[v] = g
             base = 32 * f
-            for n, k in zip(N[q], K[q]):
+            for i in range(4 * q, 4 * q + 4):
+                n = N[i]
                 if n >= 0 and not placed[n]:
-                    nf, step = MOVE[base + k]
+                    nf, step = MOVE[base + K[i]]
                     push((n, key + step, nf))
         return poly
 
@@ -240,7 +242,7 @@ class _Builder:
 
         May make the polygon periodic along its other axis as well.
         """
-        cq = self.C[q]
+        cq = self.C[4 * q:4 * q + 4]
         wpoly, wkey, pid = self.wpoly, self.wkey, self.pid
         while True:
             if self._norm(key, poly.period) in poly.cells:
