@@ -11,10 +11,12 @@ rule as direct.py) and a branch and bound picks the disjoint set of least
 cost, where a patch costs 1 and a leftover triangle costs ``leftover_price``.
 The greedy result is the first incumbent, so a zone only ever gets cheaper.
 
-``leftover_price`` = 1 minimises CAD faces (patches + leftover triangles).
-Below 1/2 a 1x1 patch is not worth its face, and the packer uses its two
-triangles elsewhere or leaves them; this is what meets the issue-5 targets
-(fewest patches at high coverage) -- see ``LEFTOVER_PRICE``.
+``price`` = 1 minimises CAD faces (patches + leftover triangles) and keeps
+every 1x1 patch that cannot be bettered.  Below 1/2 a 1x1 patch is not worth
+its face: the packer uses its two triangles elsewhere or leaves them.  That
+is what meets the issue-5 patch targets (bunny 993 patches at 97.8 %,
+fandisk 132 at 99.0 %), at the price of some coverage and, on fandisk, 30
+more CAD faces than price 1 -- see ``LEFTOVER_PRICE``.
 
 ``adaptive_candidates`` relaxes the paper's dihedral test (phi_min) only for
 folds that do not form a crease line: scanned meshes (the bunny) are full of
