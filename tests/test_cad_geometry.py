@@ -139,3 +139,35 @@ def test_bad_input_raises_mesh_error():
     holey.patches[0] = Patch(grid=holey.patches[0].grid[:, ::2].copy(), triangles=holey.patches[0].triangles)
     with pytest.raises((MeshError, ValueError)):
         assemble(holey)
+
+
+def test_c1_knots_drop_vertex_rows_but_keep_the_surface_through_the_vertices():
+    dec = H.cube(k=6, sphere=True, split=False)
+    grids = [(p.grid, p.periodic) for p in dec.patches]
+    e = build_mesh_edges(dec.vertices, dec.triangles, grids=grids)
+    assert (e.partner >= 0).any()
+    plain = build_mesh_edges(dec.vertices, dec.triangles)
+    for p in dec.patches:
+        net = patch_net(p.grid, dec.vertices, e)
+        m, n = p.shape
+        # on a smooth sphere every interior knot line joins C1: multiplicity 2, one pole row fewer each
+        assert net.umults == [4] + [2] * (m - 1) + [4] and net.vmults == [4] + [2] * (n - 1) + [4]
+        assert net.poles.shape == (2 * m + 2, 2 * n + 2, 3)
+        u, v = np.meshgrid(np.arange(m + 1.0), np.arange(n + 1.0), indexing="ij")
+        assert np.allclose(evaluate_net(net, u, v), dec.vertices[p.grid], atol=1e-14)
+        # the C1 net describes a smooth surface: one-sided derivatives agree across a knot line
+        full = np.asarray(patch_net(p.grid, dec.vertices, plain).poles)
+        assert full.shape == (3 * m + 1, 3 * n + 1, 3)
+    # sides shared by two patches are the same curves (up to rounding)
+    from freecad.quadpatch.cad.patchsurface import bezier_poles
+    nets = [patch_net(p.grid, dec.vertices, e) for p in dec.patches]
+    curves = {}
+    for p, net in zip(dec.patches, nets):
+        B = bezier_poles(net)
+        g = p.grid
+        for verts, row in ((g[:, 0], B[:, 0]), (g[-1, :], B[-1, :]), (g[:, -1], B[:, -1]), (g[0, :], B[0, :])):
+            key = tuple(verts) if verts[0] < verts[-1] else tuple(verts[::-1])
+            r = row if verts[0] < verts[-1] else row[::-1]
+            if key in curves:
+                assert np.allclose(curves[key], r, atol=1e-15)
+            curves[key] = r

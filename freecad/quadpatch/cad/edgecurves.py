@@ -30,6 +30,8 @@ class MeshEdges:
     tri_count:(E,) number of triangles using the edge.
     straight: (E,) True where the edge's curve is the straight segment.
     inner:    (E, 2, 3) the two inner Bezier control points, the first next to ``lo``.
+    partner:  (E, 2) at each end (0: lo, 1: hi), the edge whose curve continues this one
+              with a mirrored handle (C1 with uniform knots), or -1.
     """
 
     n_vertices: int
@@ -38,6 +40,19 @@ class MeshEdges:
     tri_count: np.ndarray
     straight: np.ndarray
     inner: np.ndarray
+    partner: np.ndarray = None
+
+    def end_of(self, e, v) -> np.ndarray:
+        """0 where vertex v is the lo end of edge e, 1 where it is the hi end."""
+        return (self.ends[e, 1] == v).astype(np.int64)
+
+    def continues(self, a, v, b) -> np.ndarray:
+        """True where the curves of edges (a, v) and (v, b) join C1 at v (mirrored handles)."""
+        e1 = self.lookup(a, v)
+        e2 = self.lookup(v, b)
+        if self.partner is None:
+            return np.zeros(np.shape(e1), bool)
+        return self.partner[e1, self.end_of(e1, v)] == e2
 
     def lookup(self, a, b) -> np.ndarray:
         """Edge indices of the vertex pairs (a, b) in either order; ValueError if one is no mesh edge."""
@@ -69,13 +84,35 @@ def _unit(v):
     return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
 
 
+def _grid_line_claims(grids):
+    """(a, v, b) for every vertex v that a patch grid line passes straight through, a before, b after."""
+    out = []
+    for g, periodic in grids:
+        g = np.asarray(g, dtype=np.int64)
+        for axis in (0, 1):
+            h = g if axis == 0 else g.T
+            if h.shape[0] >= 3:
+                out.append(np.stack([h[:-2].ravel(), h[1:-1].ravel(), h[2:].ravel()], 1))
+            if periodic[axis] and h.shape[0] >= 3:
+                out.append(np.stack([h[-2], h[0], h[1]], 1))
+    if not out:
+        return np.zeros((0, 3), np.int64)
+    return np.concatenate(out)
+
+
 def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
-                     crease_angle=CREASE_ANGLE) -> MeshEdges:
+                     crease_angle=CREASE_ANGLE, grids=()) -> MeshEdges:
     """Canonical curve of every mesh edge.
 
     straight_triangles: triangle indices whose edges must be straight (the
     leftover triangles become planar faces, so their sides must be lines).
     With degree 1 every edge is straight.
+    grids: (grid, periodic) of every patch.  Where a grid line passes straight
+    through a vertex and no other line claims a different continuation, the
+    two edge curves get mirrored handles there (same direction, same length),
+    so the patch surfaces can drop that knot to multiplicity 2 (C1) and the
+    STEP file carries a third fewer poles.  The decision is global and made
+    once, so every face still sees the same curve for the same edge.
     """
     V = np.asarray(vertices, dtype=np.float64)
     T = np.asarray(triangles, dtype=np.int64)
@@ -130,6 +167,7 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     inner[:, 0] = V[ends[:, 0]] + d / 3.0
     inner[:, 1] = V[ends[:, 1]] - d / 3.0
     curved = np.flatnonzero(~straight)
+    end_normal = None
     if len(curved):
         # Crease-aware normal at each end of each curved edge: the area-weighted
         # normals of the end vertex's triangles that face the way the edge does.
@@ -169,4 +207,47 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         inner[good, 0] = lo_v + length * tu[:k][ok]
         inner[good, 1] = hi_v - length * tu[k:][ok]
         straight[curved[~ok]] = True  # distrusted tangents and flat edges alike
-    return MeshEdges(nv, keys, ends, counts, straight, inner)
+        end_normal = np.zeros((E, 2, 3))
+        end_normal[curved, 0] = nrm[:k]
+        end_normal[curved, 1] = nrm[k:]
+    edges = MeshEdges(nv, keys, ends, counts, straight, inner, np.full((E, 2), -1, np.int64))
+    claims = _grid_line_claims(grids) if (degree == 3 and len(curved)) else np.zeros((0, 3), np.int64)
+    if len(claims):
+        a, v, b = claims.T
+        e1 = edges.lookup(a, v)
+        e2 = edges.lookup(v, b)
+        s1 = 2 * e1 + edges.end_of(e1, v)
+        s2 = 2 * e2 + edges.end_of(e2, v)
+        pairs = np.unique(np.concatenate([np.stack([s1, s2], 1), np.stack([s2, s1], 1)]), axis=0)
+        slots, count = np.unique(pairs[:, 0], return_counts=True)
+        unique_slot = np.zeros(2 * E, bool)
+        unique_slot[slots[count == 1]] = True
+        keep = unique_slot[pairs[:, 0]] & unique_slot[pairs[:, 1]] & (pairs[:, 0] < pairs[:, 1])
+        pairs = pairs[keep]
+        ea, ka = pairs[:, 0] // 2, pairs[:, 0] % 2
+        eb, kb = pairs[:, 1] // 2, pairs[:, 1] % 2
+        keep = ~straight[ea] & ~straight[eb] & (ea != eb)
+        ea, ka, eb, kb = ea[keep], ka[keep], eb[keep], kb[keep]
+        vv = ends[ea, ka]
+        xa = V[ends[ea, 1 - ka]]
+        xb = V[ends[eb, 1 - kb]]
+        xv = V[vv]
+        na = end_normal[ea, ka]
+        nb = end_normal[eb, kb]
+        nb = np.where((np.einsum("ij,ij->i", na, nb) < 0)[:, None], -nb, nb)
+        nn = _unit(na + nb)
+        chord = xb - xa
+        t = _unit(chord - np.einsum("ij,ij->i", chord, nn)[:, None] * nn)
+        la = np.linalg.norm(xa - xv, axis=1)
+        lb = np.linalg.norm(xb - xv, axis=1)
+        lam = np.minimum(la, lb) / 3.0
+        cb = np.einsum("ij,ij->i", t, xb - xv) / np.maximum(lb, 1e-300)
+        ca = -np.einsum("ij,ij->i", t, xa - xv) / np.maximum(la, 1e-300)
+        good = (cb >= math.cos(MAX_TANGENT_ANGLE)) & (ca >= math.cos(MAX_TANGENT_ANGLE)) & (lam > 0)
+        ea, ka, eb, kb, xv, t, lam = ea[good], ka[good], eb[good], kb[good], xv[good], t[good], lam[good]
+        h = lam[:, None] * t
+        inner[eb, kb] = xv + h
+        inner[ea, ka] = xv - h
+        edges.partner[ea, ka] = eb
+        edges.partner[eb, kb] = ea
+    return edges

@@ -66,20 +66,76 @@ def patch_net(grid, vertices, edges: MeshEdges, degree=3, periodic=(False, False
         P[1::3, 2::3] = P[1::3, 3::3] + P[0:-1:3, 2::3] - c01
         P[2::3, 2::3] = P[2::3, 3::3] + P[3::3, 2::3] - c11
     pu, pv = bool(periodic[0]), bool(periodic[1])
-    if pu:
-        P = P[:-1]
-    if pv:
-        P = P[:, :-1]
+    umults = _mults(m, degree, pu)
+    vmults = _mults(n, degree, pv)
+    if degree == 3:
+        # A knot line whose every vertex joins its two edge curves C1 (mirrored
+        # handles) drops to multiplicity 2: the vertex row of poles is then the
+        # midpoint of its neighbours and is left out (exact knot removal).
+        su = _smooth_knots(g, edges)
+        sv = _smooth_knots(g.T, edges)
+        keep_u = np.ones(P.shape[0], bool)
+        keep_v = np.ones(P.shape[1], bool)
+        for i in np.flatnonzero(su) + 1:
+            keep_u[3 * i] = False
+            umults[i] = 2
+        for j in np.flatnonzero(sv) + 1:
+            keep_v[3 * j] = False
+            vmults[j] = 2
+        P = P[keep_u][:, keep_v]
+        if pu:
+            P = P[:-1]
+        if pv:
+            P = P[:, :-1]
+    else:
+        if pu:
+            P = P[:-1]
+        if pv:
+            P = P[:, :-1]
     return SurfaceNet(
         degree=degree,
         poles=P,
-        umults=_mults(m, degree, pu),
-        vmults=_mults(n, degree, pv),
+        umults=umults,
+        vmults=vmults,
         uknots=[float(i) for i in range(m + 1)],
         vknots=[float(j) for j in range(n + 1)],
         uperiodic=pu,
         vperiodic=pv,
     )
+
+
+def _smooth_knots(g, edges: MeshEdges) -> np.ndarray:
+    """(m-1,) True where interior knot line i of the grid's first axis is C1 at every vertex."""
+    if g.shape[0] < 3:
+        return np.zeros(0, bool)
+    return np.all(edges.continues(g[:-2], g[1:-1], g[2:]), axis=1)
+
+
+def bezier_poles(net: SurfaceNet) -> np.ndarray:
+    """The full Bezier net ((p*m+1) x (p*n+1)) of a net, with removed knot rows put back and the seam repeated."""
+    P = net.poles
+    p = net.degree
+    for axis, mults, periodic in ((0, net.umults, net.uperiodic), (1, net.vmults, net.vperiodic)):
+        Q = np.moveaxis(P, axis, 0)
+        if periodic:
+            Q = np.concatenate([Q, Q[:1]], axis=0)
+        if p == 3 and any(m == 2 for m in mults):
+            rows = []
+            r = 0
+            rows.append(Q[0])
+            r = 1
+            for k in range(1, len(mults)):
+                rows.append(Q[r])
+                rows.append(Q[r + 1])
+                if k == len(mults) - 1 or mults[k] >= 3:
+                    rows.append(Q[r + 2])
+                    r += 3
+                else:
+                    rows.append((Q[r + 1] + Q[r + 2]) / 2.0)
+                    r += 2
+            Q = np.stack(rows)
+        P = np.moveaxis(Q, 0, axis)
+    return P
 
 
 def evaluate_net(net: SurfaceNet, u, v) -> np.ndarray:
@@ -89,11 +145,7 @@ def evaluate_net(net: SurfaceNet, u, v) -> np.ndarray:
     all this module makes.
     """
     p = net.degree
-    P = net.poles
-    if net.uperiodic:
-        P = np.concatenate([P, P[:1]], axis=0)
-    if net.vperiodic:
-        P = np.concatenate([P, P[:, :1]], axis=1)
+    P = bezier_poles(net)
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     m = (P.shape[0] - 1) // p
@@ -136,11 +188,7 @@ def net_flux_volume(net: SurfaceNet, order: int = 6) -> float:
     its integration settings.
     """
     p = net.degree
-    P = net.poles
-    if net.uperiodic:
-        P = np.concatenate([P, P[:1]], axis=0)
-    if net.vperiodic:
-        P = np.concatenate([P, P[:, :1]], axis=1)
+    P = bezier_poles(net)
     m = (P.shape[0] - 1) // p
     n = (P.shape[1] - 1) // p
     x, w = np.polynomial.legendre.leggauss(order)

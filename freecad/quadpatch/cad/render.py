@@ -42,19 +42,20 @@ def _bezier_cells(face, samples):
         return None
     pu, pv = s.UDegree, s.VDegree
     um, vm = s.getUMultiplicities(), s.getVMultiplicities()
-    if s.isURational() or s.isVRational():
+    if s.isURational() or s.isVRational() or pu != pv or pu not in (1, 3):
         return None
-    if any(m != pu for m in um[1:-1]) or any(m != pv for m in vm[1:-1]):
-        return None
-    P = np.array([[(p.x, p.y, p.z) for p in row] for row in s.getPoles()])
-    if s.isUPeriodic():
-        if um[0] != pu:
+    low = 2 if pu == 3 else 1  # multiplicity 2 = a removed C1 knot, put back by bezier_poles
+    for mults, knots, periodic in ((um, s.getUKnots(), s.isUPeriodic()), (vm, s.getVKnots(), s.isVPeriodic())):
+        steps = np.diff(knots)
+        if any(m not in (low, pu) for m in mults[1:-1]) or np.ptp(steps) > 1e-12 * max(1.0, steps.max()):
             return None
-        P = np.concatenate([P, P[:1]], axis=0)
-    if s.isVPeriodic():
-        if vm[0] != pv:
+        if periodic and mults[0] != pu:
             return None
-        P = np.concatenate([P, P[:, :1]], axis=1)
+    from .patchsurface import SurfaceNet, bezier_poles
+    poles = np.array([[(p.x, p.y, p.z) for p in row] for row in s.getPoles()])
+    net = SurfaceNet(pu, poles, list(um), list(vm), list(s.getUKnots()), list(s.getVKnots()),
+                     s.isUPeriodic(), s.isVPeriodic())
+    P = bezier_poles(net)
     m = (P.shape[0] - 1) // pu
     n = (P.shape[1] - 1) // pv
     t = np.linspace(0.0, 1.0, samples + 1)

@@ -99,7 +99,8 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
     nv = len(V)
     diag = float(np.linalg.norm(V.max(0) - V.min(0))) if nv else 0.0
     leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
-    edges = build_mesh_edges(V, T, straight_triangles=leftover, degree=degree)
+    edges = build_mesh_edges(V, T, straight_triangles=leftover, degree=degree,
+                             grids=[(p.grid, p.periodic) for p in dec.patches])
     fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]) if len(T) else np.zeros((0, 3))
 
     patches = list(dec.patches)
@@ -141,7 +142,15 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
         sides.append((f, np.array([b, c]), None, 1))
         sides.append((f, np.array([c, a]), None, 2))
 
-    side_eids = [edges.lookup(s[1][:-1], s[1][1:]) for s in sides]
+    if sides:
+        lens = np.array([len(sd[1]) - 1 for sd in sides])
+        starts_ = np.concatenate([[0], np.cumsum(lens)])
+        flat_a = np.concatenate([sd[1][:-1] for sd in sides])
+        flat_b = np.concatenate([sd[1][1:] for sd in sides])
+        flat_e = edges.lookup(flat_a, flat_b)
+        side_eids = [flat_e[starts_[i]:starts_[i + 1]] for i in range(len(sides))]
+    else:
+        side_eids = []
     used = np.unique(np.concatenate(side_eids)) if side_eids else np.zeros(0, np.int64)
     deg = np.bincount(edges.ends[used].ravel(), minlength=nv)
     is_break = deg != 2
@@ -257,21 +266,48 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
             vert_handle[vid] = h
         return h
 
+    # every segment's curve data at once: inner control points and C1 joins
+    seg_k = np.array([len(e) for e in seg_eids], dtype=np.int64)
+    all_v = np.concatenate(seg_verts) if seg_verts else np.zeros(0, np.int64)
+    v_off = np.concatenate([[0], np.cumsum(seg_k + 1)])
+    e_off = np.concatenate([[0], np.cumsum(seg_k)])
+    not_last = np.ones(len(all_v), bool)
+    not_last[v_off[1:] - 1] = False
+    pa = all_v[not_last]
+    pb = all_v[np.flatnonzero(not_last) + 1]
+    all_ctrl = edges.controls(pa, pb) if len(pa) else np.zeros((0, 2, 3))
+    all_straight = edges.straight[np.concatenate(seg_eids)] if seg_eids else np.zeros(0, bool)
+    interior = not_last.copy()
+    interior[v_off[:-1]] = False
+    ii = np.flatnonzero(interior)
+    all_smooth = np.zeros(len(all_v), bool)
+    if degree == 3 and len(ii):
+        all_smooth[ii] = edges.continues(all_v[ii - 1], all_v[ii], all_v[ii + 1])
+
     edge_handle = []
     for seg, verts in enumerate(seg_verts):
-        eids = seg_eids[seg]
-        k = len(eids)
-        if degree == 1 or bool(np.all(edges.straight[eids])):
+        k = int(seg_k[seg])
+        if degree == 1 or bool(all_straight[e_off[seg]:e_off[seg + 1]].all()):
             poles = V[verts]
             curve = bt.bspline_curve(1, poles, range(k + 1), [2] + [1] * (k - 1) + [2])
         else:
-            ctrl = edges.controls(verts[:-1], verts[1:])
+            ctrl = all_ctrl[e_off[seg]:e_off[seg + 1]]
             poles = np.empty((3 * k + 1, 3))
             poles[0:-1:3] = V[verts[:-1]]
             poles[1::3] = ctrl[:, 0]
             poles[2::3] = ctrl[:, 1]
             poles[-1] = V[verts[-1]]
-            curve = bt.bspline_curve(3, poles, range(k + 1), [4] + [3] * (k - 1) + [4])
+            mults = [4] + [3] * (k - 1) + [4]
+            if k > 1:
+                # C1 joins (mirrored handles) drop to multiplicity 2, as in the surfaces
+                smooth = all_smooth[v_off[seg] + 1:v_off[seg + 1] - 1]
+                if smooth.any():
+                    keep = np.ones(len(poles), bool)
+                    for i in np.flatnonzero(smooth) + 1:
+                        keep[3 * i] = False
+                        mults[i] = 2
+                    poles = poles[keep]
+            curve = bt.bspline_curve(3, poles, range(k + 1), mults)
         pcs, seams = [], []
         by_face: Dict[int, list] = {}
         for use in seg_uses[seg]:
