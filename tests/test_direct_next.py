@@ -206,3 +206,13 @@ def test_crease_line_stays_a_boundary():
     assert _candidate_pairs(strict) == _candidate_pairs(loose)
     assert np.array_equal(strict.q, loose.q)
     check_decomposition(v, t, decompose_next(v, t))
+
+
+def test_fandisk_creases_are_features():
+    # fandisk's folds are one long crease network: nothing is relaxed.
+    v, t = meshgen.read_obj(FANDISK)
+    topo = build_topology(*check_input(v, t))
+    strict = candidate_quads(topo, Q_MAX, PHI_MIN)
+    loose = direct_next.adaptive_candidates(topo, Q_MAX, PHI_MIN)
+    assert strict.considered - len(strict.q) > 600       # it has folds ...
+    assert np.array_equal(strict.t, loose.t) and np.array_equal(strict.q, loose.q)   # ... all kept
