@@ -49,7 +49,7 @@ def grow_areas(cand: Candidates, nbr: np.ndarray) -> Areas:
     FO = fo.tolist()
     T0 = cand.t[:, 0].tolist()
     T1 = cand.t[:, 1].tolist()
-    NB = nbr.tolist()
+    NB = nbr.ravel().tolist()       # flat: NB[3*t + k]
     used = bytearray(ntri)
     pushed = bytearray(c)
     taken = []
@@ -72,14 +72,13 @@ def grow_areas(cand: Candidates, nbr: np.ndarray) -> Areas:
             used[a] = 1
             used[b] = 1
             take(r)
-            for t in (a, b):
-                for n in NB[t]:
-                    if n < 0 or used[n]:
-                        continue
-                    for i in range(S[n], S[n + 1]):
-                        r2 = FR[i]
-                        if not pushed[r2] and not used[FO[i]]:
-                            pushed[r2] = 1
-                            heappush(heap, r2)
+            for n in (NB[3 * a], NB[3 * a + 1], NB[3 * a + 2], NB[3 * b], NB[3 * b + 1], NB[3 * b + 2]):
+                if n < 0 or used[n]:
+                    continue
+                for i in range(S[n], S[n + 1]):
+                    r2 = FR[i]
+                    if not pushed[r2] and not used[FO[i]]:
+                        pushed[r2] = 1
+                        heappush(heap, r2)
         area_start.append(len(taken))
     return Areas(np.array(taken, dtype=np.int64), np.array(area_start, dtype=np.int64))
