@@ -149,3 +149,17 @@ def test_bad_input():
         build_shape("not a decomposition")
     with pytest.raises(MeshError):
         build_shape(H.sheet(), degree=2)
+
+
+def test_badly_wound_input_still_gives_an_outward_valid_solid():
+    """Flip every other triangle's winding and the whole mesh: faces are re-oriented across shared edges."""
+    dec = H.cube(k=4)
+    T = dec.triangles.copy()
+    T[::2] = T[::2, ::-1]
+    dec.triangles = T[:, ::-1].copy()
+    res = build_shape(dec)
+    assert isinstance(res.shape, Part.Solid) and res.shape.isValid()
+    assert res.report["inconsistent_edges"] == 0
+    assert res.report["volume"] == pytest.approx(8.0, rel=1e-9)
+    assert res.report["mesh_volume"] == pytest.approx(8.0, rel=1e-9)
+    assert res.shape.Volume > 0

@@ -153,6 +153,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
         "free_mesh_edges": asm.free_mesh_edges,
         "nonmanifold_edges": asm.nonmanifold_segments,
         "inconsistent_edges": asm.inconsistent_segments,
+        "reoriented_faces": asm.reoriented_faces,
         "mesh_volume": asm.mesh_volume,
         "bbox_diagonal": asm.bbox_diagonal,
         "sewing_fallback": None,

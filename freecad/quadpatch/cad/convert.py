@@ -82,7 +82,10 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
             from .render import render_png
             t0 = time.perf_counter()
             tell("png", 0.0)
-            written.append(render_png(result.shape, result.face_patch, png_path))
+            # OBJ files are y-up by convention (bunny, teapot, spot, cow); others z-up
+            up = (0.0, 1.0, 0.0) if os.fspath(mesh_path).lower().endswith(".obj") else (0.0, 0.0, 1.0)
+            view = (0.35, 0.45, 1.0) if up[1] else (1.0, -1.6, 0.9)
+            written.append(render_png(result.shape, result.face_patch, png_path, view=view, up=up))
             seconds["png"] = time.perf_counter() - t0
             tell("png", 1.0)
         stats = dict(dec.stats)

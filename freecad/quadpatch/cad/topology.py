@@ -40,6 +40,7 @@ class Assembly:
     free_mesh_edges: int
     nonmanifold_segments: int
     inconsistent_segments: int
+    reoriented_faces: int
     mesh_volume: float
     bbox_diagonal: float
     skipped_triangles: List[int] = field(default_factory=list)
@@ -82,6 +83,11 @@ def _check(dec: Decomposition, degree: int):
             raise MeshError(f"patch {k} is marked periodic in rows but its last row differs from its first")
         if p.periodic[1] and not np.array_equal(g[:, 0], g[:, -1]):
             raise MeshError(f"patch {k} is marked periodic in columns but its last column differs from its first")
+
+
+def _signed_volumes(V, T):
+    a, b, c = V[T[:, 0]], V[T[:, 1]], V[T[:, 2]]
+    return np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
 
 
 def _signed_volume(V, T):
@@ -196,6 +202,8 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
 
     # ---- patch face orientation from the mesh's own triangles -------------
     face_fwd = np.ones(n_faces, bool)
+    # volume of each face's triangles wound the way the face's surface is (for the mesh volume)
+    face_tri_volume = np.zeros(n_faces)
     for f, p in enumerate(patches):
         g = np.asarray(p.grid, dtype=np.int64)
         m, n = g.shape[0] - 1, g.shape[1] - 1
@@ -203,8 +211,42 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
         d2 = V[g[:-1, 1:]] - V[g[1:, :-1]]
         tris = np.asarray(p.triangles, dtype=np.int64)
         if len(tris) == 2 * m * n:
-            nrm = fn[tris.reshape(m, n, 2)].sum(axis=2)
-            face_fwd[f] = float(np.einsum("ijk,ijk->", np.cross(d1, d2), nrm)) >= 0.0
+            cell_n = np.cross(d1, d2)
+            nrm = fn[tris.reshape(m, n, 2)]
+            agree = np.einsum("ijk,ijtk->ijt", cell_n, nrm)
+            face_fwd[f] = float(agree.sum()) >= 0.0
+            tv = _signed_volumes(V, T[tris]).reshape(m, n, 2)
+            face_tri_volume[f] = float((np.where(agree >= 0, 1.0, -1.0) * tv).sum())
+    if len(tri_faces):
+        face_tri_volume[n_p:] = _signed_volumes(V, T[tri_faces])
+
+    # ---- orientation propagated across shared edges ------------------------
+    # The triangles' orientation is only a first guess: each face is turned so
+    # that every shared edge is run in opposite directions by its two faces,
+    # whatever the input's winding; a closed component is finally turned
+    # outwards by the sign of the volume it encloses.
+    tri_guess = face_fwd.copy()
+    nbrs: List[list] = [[] for _ in range(n_faces)]
+    for uses in seg_uses:
+        if len(uses) == 2 and uses[0][0] != uses[1][0]:
+            (fa, sa, _), (fb, sb, _) = uses
+            nbrs[fa].append((fb, sa, sb))
+            nbrs[fb].append((fa, sb, sa))
+    seen = np.zeros(n_faces, bool)
+    for start in range(n_faces):
+        if seen[start]:
+            continue
+        seen[start] = True
+        stack = [start]
+        while stack:
+            fa = stack.pop()
+            for fb, sa, sb in nbrs[fa]:
+                if not seen[fb]:
+                    dir_a = sa if face_fwd[fa] else not sa
+                    face_fwd[fb] = (sb != dir_a)
+                    seen[fb] = True
+                    stack.append(fb)
+    reoriented = int(np.count_nonzero(face_fwd != tri_guess))
 
     # ---- components -----------------------------------------------------
     uf = _UnionFind(n_faces)
@@ -340,19 +382,21 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
     tops = []
     total_volume = 0.0
     for ci, faces in enumerate(comp_faces):
-        tri_ids = [tri_mesh[f] for f in faces if f < n_p] + [tri_faces[[f - n_p for f in faces if f >= n_p]]]
-        vol = _signed_volume(V, T[np.concatenate(tri_ids)]) if tri_ids else 0.0
-        flip = comp_closed[ci] and vol < 0
-        sh = bt.shell([(face_handle[f], bool(face_fwd[f]) != flip) for f in faces], comp_closed[ci])
+        vol = float(sum(face_tri_volume[f] * (1.0 if face_fwd[f] else -1.0) for f in faces))
+        flip = False
         if comp_closed[ci]:
             enclosed = 0.0
             for f in faces:
-                sign = 1.0 if bool(face_fwd[f]) != flip else -1.0
+                sign = 1.0 if face_fwd[f] else -1.0
                 if f < n_p:
                     enclosed += sign * net_flux_volume(nets[f])
                 else:
-                    enclosed += sign * _signed_volume(V, T[tri_faces[f - n_p]][None, :])
-            total_volume += enclosed
+                    t = tri_faces[f - n_p]
+                    sign = 1.0 if face_fwd[f] else -1.0
+                    enclosed += sign * _signed_volume(V, T[t][None, :])
+            flip = enclosed < 0
+            total_volume += abs(enclosed)
+        sh = bt.shell([(face_handle[f], bool(face_fwd[f]) != flip) for f in faces], comp_closed[ci])
         top = bt.solid(sh) if comp_closed[ci] else sh
         tops.append(top)
         comps.append({"faces": len(faces), "closed": comp_closed[ci], "mesh_volume": abs(vol)})
@@ -367,6 +411,6 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
         text=text, face_patch=face_patch, face_triangle=face_triangle, nets=nets, edges=edges,
         components=comps, segments=len(seg_verts), free_segments=free_segments,
         free_mesh_edges=free_mesh_edges, nonmanifold_segments=nonmanifold,
-        inconsistent_segments=inconsistent, mesh_volume=mesh_volume, bbox_diagonal=diag,
+        inconsistent_segments=inconsistent, reoriented_faces=reoriented, mesh_volume=mesh_volume, bbox_diagonal=diag,
         skipped_triangles=skipped, volume=total_volume,
     )
