@@ -128,7 +128,7 @@ def test_hostile_files_give_one_line_and_status_2(tmp_path, name):
         assert path.read_bytes() == content
 
 
-@pytest.mark.parametrize("name, data", [("binary.stl", GOOD_BIN), ("ascii.stl", GOOD_ASCII)])
+@pytest.mark.parametrize("name, data", [("binary.stl", GOOD_BIN), ("ascii.stl", GOOD_ASCII)], ids=["binary", "ascii"])
 def test_good_stl_files_read(tmp_path, name, data):
     path = tmp_path / name
     path.write_bytes(data)

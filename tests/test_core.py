@@ -78,7 +78,8 @@ def test_phi_min_refuses_folds():
     t = np.array([[0, 1, 2], [1, 0, 3]])
     assert decompose(v, t).stats["quads_formed"] == 0
     # Allowed once phi_min is below the fold angle (and q_max tolerates it).
-    assert decompose(v, t, phi_min=math.pi / 3, q_max=math.pi).stats["quads_formed"] == 1
+    assert decompose(v, t, phi_min=math.pi / 3, q_max=math.pi, method="paper",
+                     min_polygon_quads=1).stats["quads_formed"] == 1
 
 
 def test_non_convex_pair_is_never_a_quad():
@@ -267,13 +268,17 @@ def test_property_random_soup(n, seed, method):
 def test_fandisk_real_mesh():
     v, t = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
     paper = decompose(v, t, method="paper")
-    improved = decompose(v, t)
-    assert improved.params.method == "improved"
+    fewest_faces = decompose(v, t, leftover_price=1.0)
+    default = decompose(v, t)
+    assert default.params.method == "improved"
     assert check_decomposition(v, t, paper) > 0.95
-    assert check_decomposition(v, t, improved) >= paper.stats["coverage"]
-    # Fewer CAD faces and far fewer patches than the paper's method.
-    assert improved.stats["cad_faces"] < paper.stats["cad_faces"]
-    assert improved.stats["patches"] < paper.stats["patches"] / 2
+    # Priced for fewest CAD faces: more coverage and far fewer faces than the paper.
+    assert check_decomposition(v, t, fewest_faces) >= paper.stats["coverage"]
+    assert fewest_faces.stats["cad_faces"] < paper.stats["cad_faces"] / 2
+    # Default price: issue 5's patch target, still far fewer faces than the paper.
+    assert check_decomposition(v, t, default) >= 0.99
+    assert default.stats["patches"] <= 150
+    assert default.stats["cad_faces"] < paper.stats["cad_faces"] / 2
 
 
 def test_mesh_too_large_for_memory_is_refused_up_front(monkeypatch):

@@ -55,8 +55,11 @@ def test_corpus_gives_a_valid_decomposition(name, vertices, triangles, method):
 
 def test_tiny_components_each_become_a_patch():
     name, v, t = next(c for c in CASES if c[0] == "hundreds of tiny components")
-    dec = decompose(v, t)
+    dec = decompose(v, t, leftover_price=1.0)
     assert dec.stats["patches"] == 300 and dec.stats["coverage"] == 1.0
+    # Below a price of 1/2 a lone 1x1 patch is not worth its face.
+    dec = decompose(v, t, leftover_price=0.4)
+    assert dec.stats["patches"] == 0 and dec.stats["cad_faces"] == 600
 
 
 def test_only_degenerate_triangles():

@@ -47,13 +47,19 @@ def _add_core_options(p):
                    help="drop rectilinear polygons of fewer quads (default 2, as the paper)")
     p.add_argument("--min-patch-quads", type=int, default=d.min_patch_quads, metavar="N",
                    help="dissolve patches of fewer quads into triangles (default 1: keep all)")
+    p.add_argument("--leftover-price", type=float, default=d.leftover_price, metavar="P",
+                   help="improved method: cost of a leftover triangle in patches (default 0.4: fewest patches; "
+                        "1: fewest CAD faces)")
+    p.add_argument("--phi-floor", type=_angle, default=d.phi_floor, metavar="RAD",
+                   help="improved method: dihedral angle down to which isolated (noise) folds are allowed "
+                        "(default 2pi/3; set to phi-min to turn off)")
     p.add_argument("--no-periodic", action="store_true", help="never make closed (tube/torus) patches")
 
 
 def _params(args) -> Params:
     return Params(q_max=args.q_max, phi_min=args.phi_min, method=args.method,
                   min_polygon_quads=args.min_polygon_quads, min_patch_quads=args.min_patch_quads,
-                  periodic=not args.no_periodic)
+                  leftover_price=args.leftover_price, phi_floor=args.phi_floor, periodic=not args.no_periodic)
 
 
 def parser():

@@ -253,11 +253,13 @@ class Grower:
             verts.update(w[:-1] if (p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]) else w)
 
     # ------------------------------------------------------------------ one patch
-    def seed(self, t0, t1, corners) -> Growing:
+    def seed(self, t0, t1, corners, take=True) -> Growing:
+        """A 1x1 patch; take=False leaves its triangles free (for trial growth)."""
         a, d, b, c = corners
         T = self.T
-        self.used[t0] = 1
-        self.used[t1] = 1
+        if take:
+            self.used[t0] = 1
+            self.used[t1] = 1
         v0, v1 = T[3 * t0:3 * t0 + 3], T[3 * t1:3 * t1 + 3]
         sides = [[(t1, _edge_index(v1, a, d))], [(t1, _edge_index(v1, d, b))],
                  [(t0, _edge_index(v0, c, b))], [(t0, _edge_index(v0, a, c))]]
@@ -298,21 +300,28 @@ class Grower:
                 turn = (side + 1) % 4
 
 
-def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
-    """Grow a patch from every free quad, best quad first."""
+def grow_all(topo: Topology, cand: Candidates):
+    """(grower, growing patches): a patch from every free quad, best quad first."""
     g = Grower(topo, cand)
     used = g.used
     T0 = cand.t[:, 0].tolist()
     T1 = cand.t[:, 1].tolist()
     corners = cand.corners.ravel().tolist()
-    rep = topo.rep
-    patches = []
+    grown = []
     for r in range(len(T0)):
         a, b = T0[r], T1[r]
         if used[a] or used[b]:
             continue
-        p = g.grow(g.seed(a, b, corners[4 * r:4 * r + 4]))
-        patches.append(Patch(grid=rep[np.array(p.grid, dtype=np.int64)],
-                             triangles=np.array(p.cells, dtype=np.int64).reshape(-1),
-                             periodic=(p.periodic[0], p.periodic[1])))
-    return patches
+        grown.append(g.grow(g.seed(a, b, corners[4 * r:4 * r + 4])))
+    return g, grown
+
+
+def to_patches(grown: List[Growing], rep: np.ndarray) -> List[Patch]:
+    return [Patch(grid=rep[np.array(p.grid, dtype=np.int64)],
+                  triangles=np.array(p.cells, dtype=np.int64).reshape(-1),
+                  periodic=(p.periodic[0], p.periodic[1])) for p in grown]
+
+
+def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
+    """Grow a patch from every free quad, best quad first."""
+    return to_patches(grow_all(topo, cand)[1], topo.rep)

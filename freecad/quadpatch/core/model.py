@@ -34,6 +34,15 @@ class Params:
               is refused unless q_max >= 2*pi.  The paper uses 5*pi/6.
     min_polygon_quads: rectilinear polygons with fewer quads are dropped and
               their triangles left over (the paper drops single-quad ones).
+    leftover_price: (improved) what one leftover triangle costs, in patches,
+              when small-patch zones are re-packed exactly.  1 gives the
+              fewest CAD faces (patches + leftover triangles); below 1/2 a 1x1
+              patch is not worth its face and is dissolved, which gives the
+              fewest patches.  Default 0.4.
+    phi_floor: (improved) folds that are noise -- not part of a long,
+              line-like crease -- are refused only below this dihedral angle
+              instead of phi_min (the paper's own suggestion to relax phi_min
+              where the surface is rough).  phi_floor >= phi_min turns it off.
     min_patch_quads: patches with fewer quads are dissolved and their
               triangles left over (1 keeps every patch: a 1x1 patch is still
               one CAD face instead of two triangles).
@@ -45,18 +54,23 @@ class Params:
     phi_min: float = 5 * math.pi / 6
     min_polygon_quads: int = 2
     min_patch_quads: int = 1
+    leftover_price: float = 0.4
+    phi_floor: float = 2 * math.pi / 3
     periodic: bool = True
     method: str = "improved"
 
     def validated(self) -> "Params":
-        for name in ("q_max", "phi_min"):
+        for name in ("q_max", "phi_min", "leftover_price", "phi_floor"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise MeshError(f"parameter {name} must be a finite number, got {value!r}")
         if self.q_max < 0:
             raise MeshError(f"parameter q_max must be >= 0, got {self.q_max}")
-        if not 0 <= self.phi_min <= 2 * math.pi:
-            raise MeshError(f"parameter phi_min must be between 0 and 2*pi, got {self.phi_min}")
+        for name in ("phi_min", "phi_floor"):
+            if not 0 <= getattr(self, name) <= 2 * math.pi:
+                raise MeshError(f"parameter {name} must be between 0 and 2*pi, got {getattr(self, name)}")
+        if self.leftover_price <= 0:
+            raise MeshError(f"parameter leftover_price must be > 0, got {self.leftover_price}")
         for name in ("min_polygon_quads", "min_patch_quads"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value or value < 1:

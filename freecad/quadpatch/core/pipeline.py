@@ -9,7 +9,7 @@ import numpy as np
 
 from . import dissect
 from .areas import grow_areas
-from .direct import direct_patches
+from .repack import improved_patches
 from .labelling import label_areas, quad_sides
 from .model import Decomposition, MeshError, Params
 from .patches import polygon_patches
@@ -88,11 +88,12 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
     topo = build_topology(v, t)
     lap("topology", 0.15)
 
-    cand = candidate_quads(topo, p.q_max, p.phi_min)
+    improved = p.method == "improved"
+    cand = candidate_quads(topo, p.q_max, p.phi_min, p.phi_floor if improved else None)
     lap("quality", 0.25)
 
-    if p.method == "improved":
-        patches = direct_patches(topo, cand)
+    if improved:
+        patches = improved_patches(topo, cand, price=p.leftover_price)
         lap("patches", 1.0)
         extra = {}
     else:

@@ -18,6 +18,8 @@ from .topology import Topology
 # equal up to rounding (the common case on CAD meshes) tie exactly, and the
 # tie-break by input order decides -- whatever the mesh's scale or position.
 Q_DECIMALS = 9
+# Added to the rank of a quad allowed only because its fold was relaxed.
+RELAXED_PENALTY = math.pi / 4
 
 
 @dataclass
@@ -27,7 +29,8 @@ class Candidates:
     t:       (C, 2) triangles (t[:,0] holds the diagonal as its edge k[:,0]).
     corners: (C, 4) welded vertex ids in cyclic order a, d, b, c, where a-b is
              the shared diagonal, c is opposite in t[:,0] and d in t[:,1].
-    q:       (C,) quality (smaller is better).
+    q:       (C,) quality used for ranking (smaller is better): Eq. (1), plus
+             RELAXED_PENALTY for quads allowed only by a relaxed fold test.
     """
 
     t: np.ndarray
@@ -73,7 +76,9 @@ def quad_quality(points, a, b, c, d, phi_min):
     return q, convex
 
 
-def candidate_quads(topo: Topology, q_max: float, phi_min: float) -> Candidates:
+def candidate_quads(topo: Topology, q_max: float, phi_min: float, phi_floor=None) -> Candidates:
+    """Allowed quads, best first.  With phi_floor below phi_min, a fold that is
+    noise (see folds.noise_folds) is refused only below phi_floor."""
     et, ek = topo.edge_tri, topo.edge_local
     tri = topo.tri
     t0, t1 = et[:, 0], et[:, 1]
@@ -83,14 +88,27 @@ def candidate_quads(topo: Topology, q_max: float, phi_min: float) -> Candidates:
     c = tri[t0, (k0 + 2) % 3]
     d = tri[t1, (k1 + 2) % 3]
     q, convex = quad_quality(topo.points, a, b, c, d, phi_min)
+    rank = q
+    if phi_floor is not None and phi_floor < phi_min:
+        from .folds import noise_folds
+        noise = noise_folds(len(topo.points), a, b, q == 2 * math.pi)
+        if len(noise):
+            q = q.copy()
+            q[noise] = quad_quality(topo.points, a[noise], b[noise], c[noise], d[noise], phi_floor)[0]
+            # A relaxed quad is allowed by its own Q but ranks (and costs, in
+            # the improved method's row choice) as if RELAXED_PENALTY worse, so
+            # it is only used where no unrelaxed pairing fits.
+            rank = q.copy()
+            rank[noise] += RELAXED_PENALTY
     q = np.round(q, Q_DECIMALS)
+    rank = np.round(rank, Q_DECIMALS)
     ok = convex & (q <= q_max)
     idx = np.flatnonzero(ok)
-    order = idx[np.argsort(q[idx], kind="stable")]
+    order = idx[np.argsort(rank[idx], kind="stable")]
     return Candidates(
         t=np.stack([t0[order], t1[order]], axis=1),
         corners=np.stack([a[order], d[order], b[order], c[order]], axis=1),
-        q=q[order],
+        q=rank[order],
         k=np.stack([k0[order], k1[order]], axis=1),
         considered=len(q),
         refused=len(q) - len(idx),

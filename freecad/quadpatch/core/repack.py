@@ -18,12 +18,8 @@ is what meets the issue-5 patch targets (bunny 993 patches at 97.8 %,
 fandisk 132 at 99.0 %), at the price of some coverage and, on fandisk, 30
 more CAD faces than price 1 -- see ``LEFTOVER_PRICE``.
 
-``adaptive_candidates`` relaxes the paper's dihedral test (phi_min) only for
-folds that do not form a crease line: scanned meshes (the bunny) are full of
-isolated folds from noise which stop every patch that meets them, while real
-creases (fandisk's) are long chains of folds and stay patch boundaries.  This
-changes the quad criterion (a pair with a noise fold between phi_floor and
-phi_min becomes a quad), so it must be its own, documented option.
+The improved method also relaxes the dihedral test for noise folds (see
+folds.py).
 """
 from __future__ import annotations
 
@@ -32,9 +28,9 @@ from typing import List
 
 import numpy as np
 
-from .direct import BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, _edge_index
+from .direct import BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, grow_all, to_patches
 from .model import Patch
-from .quality import Q_DECIMALS, Candidates, quad_quality
+from .quality import Candidates
 from .topology import Topology
 
 INF = math.inf
@@ -51,11 +47,6 @@ ZONE_TRIANGLES = 120
 # the greedy one).  Counted, not timed, so the result is deterministic.
 ZONE_RECTANGLES = 3000
 ZONE_NODES = 2000
-# Folds (pairs with a dihedral angle below phi_min) form a crease when a
-# connected set of at least this many has at most LINE_RATIO edges per vertex.
-FEATURE_FOLDS = 50
-LINE_RATIO = 1.1
-PHI_FLOOR = 2 * math.pi / 3
 
 
 # ---------------------------------------------------------------------------- growth
@@ -66,15 +57,6 @@ def _tris(p: Growing):
 
 def _copy(p: Growing) -> Growing:
     return Growing([r[:] for r in p.grid], [r[:] for r in p.cells], p.periodic[:], [s[:] for s in p.sides])
-
-
-def _seed(g: Grower, t0, t1, corners) -> Growing:
-    """Grower.seed without taking the triangles (the packer decides that)."""
-    a, d, b, c = corners
-    v0, v1 = g.T[3 * t0:3 * t0 + 3], g.T[3 * t1:3 * t1 + 3]
-    sides = [[(t1, _edge_index(v1, a, d))], [(t1, _edge_index(v1, d, b))],
-             [(t0, _edge_index(v0, c, b))], [(t0, _edge_index(v0, a, c))]]
-    return Growing([[a, d], [c, b]], [[(t0, t1)]], [False, False], sides)
 
 
 def _children(g: Grower, p: Growing):
@@ -100,22 +82,6 @@ def _children(g: Grower, p: Growing):
     for t in tris:
         used[t] = 0
     return out
-
-
-def greedy(topo: Topology, cand: Candidates):
-    """direct.py's decomposition, keeping the Grower and the growing patches."""
-    g = Grower(topo, cand)
-    used = g.used
-    T0 = cand.t[:, 0].tolist()
-    T1 = cand.t[:, 1].tolist()
-    corners = cand.corners.ravel().tolist()
-    grown = []
-    for r in range(len(T0)):
-        a, b = T0[r], T1[r]
-        if used[a] or used[b]:
-            continue
-        grown.append(g.grow(g.seed(a, b, corners[4 * r:4 * r + 4])))
-    return g, grown
 
 
 # ---------------------------------------------------------------------------- packing
@@ -246,7 +212,7 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
                 if (a == t or b == t) and not used[a] and not used[b]:
                     key = (1 << local[a]) | (1 << local[b])
                     if key not in rects:
-                        p = _seed(g, a, b, corners[4 * r:4 * r + 4])
+                        p = g.seed(a, b, corners[4 * r:4 * r + 4], take=False)
                         rects[key] = p
                         frontier.append(p)
         over = False
@@ -283,73 +249,10 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
     return out
 
 
-def direct_patches(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
-                   zone_quads: int = ZONE_PATCH_QUADS) -> List[Patch]:
+def improved_patches(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
+                     zone_quads: int = ZONE_PATCH_QUADS) -> List[Patch]:
     """Greedy rows (direct.py), then each small-patch zone packed exactly."""
-    g, grown = greedy(topo, cand)
+    g, grown = grow_all(topo, cand)
     if zone_quads >= 1:
         grown = repack_zones(g, topo, cand, grown, price, zone_quads)
-    rep = topo.rep
-    return [Patch(grid=rep[np.array(p.grid, dtype=np.int64)],
-                  triangles=np.array(p.cells, dtype=np.int64).reshape(-1),
-                  periodic=(p.periodic[0], p.periodic[1])) for p in grown]
-
-
-# ---------------------------------------------------------------------------- candidates
-
-def noise_folds(topo: Topology, a, b, sharp, feature_folds=FEATURE_FOLDS):
-    """Which of the folds (pairs with diagonal a-b, flagged by sharp) are noise:
-    not part of a connected, line-like set of at least feature_folds folds."""
-    idx = np.flatnonzero(sharp)
-    if len(idx) == 0:
-        return idx
-    sa, sb = a[idx], b[idx]
-    nv = len(topo.points)
-    label = np.arange(nv)
-    while True:                      # connected sets by min-label propagation
-        low = np.minimum(label[sa], label[sb])
-        new = label.copy()
-        np.minimum.at(new, sa, low)
-        np.minimum.at(new, sb, low)
-        new = new[new]
-        if np.array_equal(new, label):
-            break
-        label = new
-    comp = label[sa]
-    size = np.bincount(comp, minlength=nv)[comp]
-    ends = np.unique(np.concatenate([np.stack([comp, sa], 1), np.stack([comp, sb], 1)]), axis=0)
-    nverts = np.bincount(ends[:, 0], minlength=nv)[comp]
-    crease = (size >= feature_folds) & (size <= LINE_RATIO * nverts)
-    return idx[~crease]
-
-
-def adaptive_candidates(topo: Topology, q_max: float, phi_min: float, phi_floor: float = PHI_FLOOR,
-                        feature_folds: int = FEATURE_FOLDS) -> Candidates:
-    """quality.candidate_quads, except that a noise fold (see noise_folds) is
-    refused only below phi_floor instead of phi_min."""
-    et, ek = topo.edge_tri, topo.edge_local
-    tri = topo.tri
-    t0, t1 = et[:, 0], et[:, 1]
-    k0, k1 = ek[:, 0], ek[:, 1]
-    a = tri[t0, k0]
-    b = tri[t0, (k0 + 1) % 3]
-    c = tri[t0, (k0 + 2) % 3]
-    d = tri[t1, (k1 + 2) % 3]
-    q, convex = quad_quality(topo.points, a, b, c, d, phi_min)
-    if phi_floor < phi_min:
-        noise = noise_folds(topo, a, b, q == 2 * math.pi, feature_folds)
-        if len(noise):
-            q_floor, _ = quad_quality(topo.points, a[noise], b[noise], c[noise], d[noise], phi_floor)
-            q[noise] = q_floor
-    q = np.round(q, Q_DECIMALS)
-    ok = convex & (q <= q_max)
-    idx = np.flatnonzero(ok)
-    order = idx[np.argsort(q[idx], kind="stable")]
-    return Candidates(
-        t=np.stack([t0[order], t1[order]], axis=1),
-        corners=np.stack([a[order], d[order], b[order], c[order]], axis=1),
-        q=q[order],
-        k=np.stack([k0[order], k1[order]], axis=1),
-        considered=len(q),
-        refused=len(q) - len(idx),
-    )
+    return to_patches(grown, topo.rep)

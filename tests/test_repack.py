@@ -1,4 +1,4 @@
-"""The next improved method (core/direct_next.py): zone re-packing and noise folds.
+"""The improved method's second stage (core/repack.py, core/folds.py): zone re-packing and noise folds.
 
 Every decomposition is checked from first principles (tests/invariants.py);
 the packer is checked against brute force, and the re-packing against the
@@ -14,7 +14,10 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 import meshgen
 from invariants import check_decomposition
-from freecad.quadpatch.core import direct, direct_next
+from freecad.quadpatch.core import direct, repack
+from freecad.quadpatch.core.model import Params
+
+PHI_FLOOR = Params().phi_floor
 from freecad.quadpatch.core.pipeline import _result, make_params
 from freecad.quadpatch.core.quality import candidate_quads
 from freecad.quadpatch.core.topology import build_topology, check_input
@@ -24,15 +27,15 @@ Q_MAX, PHI_MIN = math.pi / 2, 5 * math.pi / 6
 FANDISK = os.path.join(os.path.dirname(__file__), "data", "fandisk.obj")
 
 
-def decompose_next(v, t, price=direct_next.LEFTOVER_PRICE, adaptive=True, zone_quads=direct_next.ZONE_PATCH_QUADS,
+def decompose_next(v, t, price=repack.LEFTOVER_PRICE, adaptive=True, zone_quads=repack.ZONE_PATCH_QUADS,
                    q_max=Q_MAX, phi_min=PHI_MIN):
     vv, tt = check_input(v, t)
     topo = build_topology(vv, tt)
     if adaptive:
-        cand = direct_next.adaptive_candidates(topo, q_max, phi_min)
+        cand = candidate_quads(topo, q_max, phi_min, PHI_FLOOR)
     else:
         cand = candidate_quads(topo, q_max, phi_min)
-    patches = direct_next.direct_patches(topo, cand, price=price, zone_quads=zone_quads)
+    patches = repack.improved_patches(topo, cand, price=price, zone_quads=zone_quads)
     return _result(vv, tt, make_params(q_max=q_max, phi_min=phi_min), topo, cand, patches, {}, {})
 
 
@@ -65,7 +68,7 @@ def test_pack_is_optimal(n, k, price, seed):
                 union |= rects[i]
             if ok:
                 best = max(best, sum(values[i] for i in combo))
-    val, chosen, _ = direct_next.pack(rects, values, (0.0, []), node_cap=10**9)
+    val, chosen, _ = repack.pack(rects, values, (0.0, []), node_cap=10**9)
     assert val == pytest.approx(best)
     assert sum(values[i] for i in chosen) == pytest.approx(val)
     union = 0
@@ -77,7 +80,7 @@ def test_pack_is_optimal(n, k, price, seed):
 def test_pack_keeps_the_incumbent_when_capped():
     rects = [0b11, 0b110, 0b1100]
     values = [1.0, 1.0, 1.0]
-    val, chosen, nodes = direct_next.pack(rects, values, (2.0, [0, 2]), node_cap=0)
+    val, chosen, nodes = repack.pack(rects, values, (2.0, [0, 2]), node_cap=0)
     assert (val, chosen, nodes) == (2.0, [0, 2], 0)
 
 
@@ -150,7 +153,7 @@ def test_greedy_stage_is_direct_py():
     v = meshgen.perturb(v, 0.3, seed=7)
     topo = build_topology(*check_input(v, t))
     cand = candidate_quads(topo, Q_MAX, PHI_MIN)
-    mine = direct_next.direct_patches(topo, cand, zone_quads=0)
+    mine = repack.improved_patches(topo, cand, zone_quads=0)
     theirs = direct.direct_patches(topo, cand)
     assert [p.triangles.tolist() for p in mine] == [p.triangles.tolist() for p in theirs]
 
@@ -183,9 +186,9 @@ def test_isolated_fold_is_relaxed_down_to_the_floor_only():
         v, t = bump(h)
         topo = build_topology(*check_input(v, t))
         strict = _candidate_pairs(candidate_quads(topo, Q_MAX, PHI_MIN))
-        floor = _candidate_pairs(candidate_quads(topo, Q_MAX, direct_next.PHI_FLOOR))
+        floor = _candidate_pairs(candidate_quads(topo, Q_MAX, PHI_FLOOR))
         anything = _candidate_pairs(candidate_quads(topo, Q_MAX, 0.0))
-        loose = _candidate_pairs(direct_next.adaptive_candidates(topo, Q_MAX, PHI_MIN))
+        loose = _candidate_pairs(candidate_quads(topo, Q_MAX, PHI_MIN, PHI_FLOOR))
         assert loose == floor            # a lone bump is all noise
         if h == 0.8:
             assert loose != strict
@@ -200,7 +203,7 @@ def test_crease_line_stays_a_boundary():
     v, t = meshgen.grid(60, 12, diagonals="random", seed=2, height=lambda x, y: np.maximum(x - 6, 0) * slope)
     topo = build_topology(*check_input(v, t))
     strict = candidate_quads(topo, Q_MAX, PHI_MIN)
-    loose = direct_next.adaptive_candidates(topo, Q_MAX, PHI_MIN)
+    loose = candidate_quads(topo, Q_MAX, PHI_MIN, PHI_FLOOR)
     folds = _candidate_pairs(candidate_quads(topo, Q_MAX, 0.0)) - _candidate_pairs(strict)
     assert len(folds) >= 20                      # the convex pairs across the crease line
     assert _candidate_pairs(strict) == _candidate_pairs(loose)
@@ -213,6 +216,6 @@ def test_fandisk_creases_are_features():
     v, t = meshgen.read_obj(FANDISK)
     topo = build_topology(*check_input(v, t))
     strict = candidate_quads(topo, Q_MAX, PHI_MIN)
-    loose = direct_next.adaptive_candidates(topo, Q_MAX, PHI_MIN)
+    loose = candidate_quads(topo, Q_MAX, PHI_MIN, PHI_FLOOR)
     assert strict.considered - len(strict.q) > 600       # it has folds ...
     assert np.array_equal(strict.t, loose.t) and np.array_equal(strict.q, loose.q)   # ... all kept
