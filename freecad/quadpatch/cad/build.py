@@ -17,8 +17,11 @@ from ..core.model import Decomposition, MeshError
 from ..fcenv import load_part
 from .topology import Assembly, assemble
 
-#: At most this many vertex / edge samples are measured with OpenCASCADE for the report.
-MAX_CHECKS = 200_000
+#: At most this many vertices / shared edges are measured with OpenCASCADE for the report
+#: (spread evenly; the report says how many).  Every one of them is exact by construction,
+#: so the samples check the reader and the file format, not the arithmetic.
+MAX_VERTEX_CHECKS = 20_000
+MAX_EDGE_CHECKS = 5_000
 
 
 @dataclass
@@ -178,8 +181,8 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     if check:
         report["valid"] = bool(shape.isValid())
         report["max_vertex_distance"], report["vertex_samples"] = _vertex_distance(
-            faces, asm.face_patch, decomposition, asm, MAX_CHECKS)
-        report["max_gap"], report["gap_samples"] = _edge_gap(shape, faces, MAX_CHECKS)
+            faces, asm.face_patch, decomposition, asm, MAX_VERTEX_CHECKS)
+        report["max_gap"], report["gap_samples"] = _edge_gap(shape, faces, MAX_EDGE_CHECKS)
     else:
         report["valid"] = None
         report["max_vertex_distance"] = None

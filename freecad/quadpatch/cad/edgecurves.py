@@ -136,9 +136,7 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     if straight_triangles is not None and len(straight_triangles):
         mark = np.zeros(len(T), bool)
         mark[np.asarray(straight_triangles, dtype=np.int64)] = True
-        hit = np.zeros(E, bool)
-        np.logical_or.at(hit, inv, mark[tri_of_half])
-        straight |= hit
+        straight |= np.bincount(inv, weights=mark[tri_of_half], minlength=E) > 0
 
     # Normal of each edge: its triangles' unit normals, the second one aligned
     # with the first (so that the result does not depend on the mesh's orientation).
@@ -172,21 +170,32 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         # Crease-aware normal at each end of each curved edge: the area-weighted
         # normals of the end vertex's triangles that face the way the edge does.
         vt = T.ravel()
-        vorder = np.argsort(vt, kind="stable")
-        vtri = vorder // 3
-        vstart = np.concatenate([[0], np.cumsum(np.bincount(vt, minlength=nv))])
         end_v = ends[curved].T.ravel()  # all lo ends, then all hi ends
         end_n = np.concatenate([n_e[curved], n_e[curved]])
-        deg = vstart[end_v + 1] - vstart[end_v]
-        rep = np.repeat(np.arange(len(end_v)), deg)
-        offs = np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg)
-        tri = vtri[vstart[end_v][rep] + offs]
-        dots = np.einsum("ij,ij->i", un[tri], end_n[rep])
-        w = np.where(np.abs(dots) >= math.cos(crease_angle), np.sign(dots), 0.0)
-        acc = np.zeros((len(end_v), 3))
-        for c in range(3):
-            acc[:, c] = np.bincount(rep, weights=w * fn[tri, c], minlength=len(end_v))
-        nrm = _unit(acc)
+        # Smooth vertices (every triangle within half the crease angle of the
+        # vertex normal) take the plain vertex normal: the sector rule below
+        # would include every triangle there anyway.
+        vn = np.stack([np.bincount(vt, weights=np.repeat(fn[:, c], 3), minlength=nv) for c in range(3)], 1)
+        vnu = _unit(vn)
+        corner_ok = np.abs(np.einsum("ik,ijk->ij", un, vnu[T])) >= math.cos(crease_angle / 2)
+        smooth_v = np.bincount(vt, weights=~corner_ok.ravel(), minlength=nv) == 0
+        nrm = vnu[end_v].copy()
+        rough = np.flatnonzero(~smooth_v[end_v])
+        if len(rough):
+            vorder = np.argsort(vt, kind="stable")
+            vtri = vorder // 3
+            vstart = np.concatenate([[0], np.cumsum(np.bincount(vt, minlength=nv))])
+            rv = end_v[rough]
+            deg = vstart[rv + 1] - vstart[rv]
+            rep = np.repeat(np.arange(len(rv)), deg)
+            offs = np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg)
+            tri = vtri[vstart[rv][rep] + offs]
+            dots = np.einsum("ij,ij->i", un[tri], end_n[rough][rep])
+            w = np.where(np.abs(dots) >= math.cos(crease_angle), np.sign(dots), 0.0)
+            acc = np.zeros((len(rv), 3))
+            for c in range(3):
+                acc[:, c] = np.bincount(rep, weights=w * fn[tri, c], minlength=len(rv))
+            nrm[rough] = _unit(acc)
         k = len(curved)
         dd = np.concatenate([d[curved], d[curved]])
         t = dd - np.einsum("ij,ij->i", dd, nrm)[:, None] * nrm
@@ -218,7 +227,9 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         e2 = edges.lookup(v, b)
         s1 = 2 * e1 + edges.end_of(e1, v)
         s2 = 2 * e2 + edges.end_of(e2, v)
-        pairs = np.unique(np.concatenate([np.stack([s1, s2], 1), np.stack([s2, s1], 1)]), axis=0)
+        n_slots = 2 * E
+        pk = np.unique(np.concatenate([s1 * n_slots + s2, s2 * n_slots + s1]))
+        pairs = np.stack([pk // n_slots, pk % n_slots], 1)
         slots, count = np.unique(pairs[:, 0], return_counts=True)
         unique_slot = np.zeros(2 * E, bool)
         unique_slot[slots[count == 1]] = True
