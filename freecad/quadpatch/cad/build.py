@@ -59,7 +59,6 @@ def _vertex_distance(faces, face_patch, dec, asm: Assembly, limit):
     """Largest distance of a patch's grid vertex from its face's surface, by OCC evaluation."""
     worst = 0.0
     count = 0
-    V = asm.nets and dec.vertices
     jobs = []
     for fi, p in enumerate(face_patch):
         if p >= 0:
@@ -94,7 +93,6 @@ def _edge_gap(shape, faces, limit):
     count = 0
     edges = shape.Edges
     step = max(1, math.ceil(len(edges) / max(1, limit)))
-    anc = None
     for ei in range(0, len(edges), step):
         e = edges[ei]
         pts = []

@@ -8,7 +8,6 @@ Lambert shading writes an RGB PNG with zlib.
 """
 from __future__ import annotations
 
-import math
 import struct
 import zlib
 

@@ -15,7 +15,7 @@ numpy + Python only: this module never imports FreeCAD.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional
+from typing import Dict, List
 
 import numpy as np
 
