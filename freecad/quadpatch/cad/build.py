@@ -124,6 +124,21 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     input (degree other than 1 or 3, malformed patches, nothing to build).
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
     which on big meshes cost about as much as the build.
+
+    The faces are cubic for every patch size: each grid cell is a Bezier piece
+    fixed by its own four edge curves, so nothing has to be lowered for patches
+    one or two quads thick (a global interpolation would need that).
+
+    report keys: faces, patches, triangle_faces, skipped_triangles (degenerate
+    leftovers, which leave a slit), segments (BRep edges), free_edges /
+    free_mesh_edges (BRep edges / mesh edges used by one face only),
+    nonmanifold_edges, inconsistent_edges (orientation conflicts: a
+    non-orientable input), reoriented_faces, shells, solids, closed, valid,
+    max_vertex_distance and vertex_samples, max_gap and gap_samples (both
+    measured by OpenCASCADE on the built shape), volume (exact quadrature of
+    the closed components' faces), occ_volume (OpenCASCADE's estimate, rough
+    on many-span faces), mesh_volume, volume_error, bbox_diagonal,
+    sewing_fallback (always None: nothing is sewn), seconds per stage.
     """
     def tell(stage, frac):
         if progress is not None:
