@@ -163,3 +163,14 @@ def test_badly_wound_input_still_gives_an_outward_valid_solid():
     assert res.report["volume"] == pytest.approx(8.0, rel=1e-9)
     assert res.report["mesh_volume"] == pytest.approx(8.0, rel=1e-9)
     assert res.shape.Volume > 0
+
+
+def test_coarse_closed_mesh_keeps_its_volume_by_shorter_handles():
+    dec = H.cube(k=6, sphere=True, split=False)   # coarse: a smooth fit bulges 3 % past the triangles
+    free = build_shape(dec, fit_volume=False, check=False)
+    assert free.report["volume_error"] > 0.02 and free.report["handle_scale"] == 1.0
+    fitted = build_shape(dec)
+    assert fitted.report["volume_error"] <= 0.005
+    assert 0.0 < fitted.report["handle_scale"] < 1.0
+    assert fitted.report["valid"] and fitted.report["closed"]
+    assert fitted.report["max_vertex_distance"] <= 1e-12

@@ -17,6 +17,9 @@ from ..core.model import Decomposition, MeshError
 from ..fcenv import load_part
 from .topology import Assembly, assemble
 
+#: Closed solids keep their volume within this fraction of the mesh's (see fit_volume).
+VOLUME_TOLERANCE = 0.004
+
 #: At most this many vertices / shared edges are measured with OpenCASCADE for the report
 #: (spread evenly; the report says how many).  Every one of them is exact by construction,
 #: so the samples check the reader and the file format, not the arithmetic.
@@ -114,14 +117,22 @@ def _edge_gap(shape, faces, limit):
     return worst, count
 
 
+def _volume_error(asm: Assembly):
+    if asm.mesh_volume <= 0 or not any(c["closed"] for c in asm.components):
+        return None
+    return abs(asm.volume - asm.mesh_volume) / asm.mesh_volume
+
+
 def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 progress: Optional[Callable[[str, float], None]] = None,
-                check: bool = True) -> BuildResult:
+                check: bool = True, fit_volume: bool = True) -> BuildResult:
     """One face per patch (and per leftover triangle), joined on shared edges.
 
     Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
     than one component gives a ``Part.Compound``.  Raises MeshError for bad
     input (degree other than 1 or 3, malformed patches, nothing to build).
+    ``fit_volume`` (default) shortens the tangent handles of a coarse closed
+    mesh until the solid's volume is within 0.4 % of the mesh's.
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
     which on big meshes cost about as much as the build.
 
@@ -150,6 +161,19 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     t0 = time.perf_counter()
     tell("geometry", 0.0)
     asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles)
+    scale = 1.0
+    if fit_volume and degree == 3:
+        # A smooth fit through a coarse mesh's vertices bulges past its flat
+        # triangles by about the mesh's own sampling error.  Where that exceeds
+        # the volume tolerance, the tangent handles are shortened (volume is
+        # close to linear in their length) until the solid holds the mesh's
+        # volume; the report says by how much (handle_scale).
+        for _ in range(3):
+            err = _volume_error(asm)
+            if err is None or err <= VOLUME_TOLERANCE:
+                break
+            scale = max(0.0, scale * (1.0 - (err - 0.8 * VOLUME_TOLERANCE) / err))
+            asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles, handle_scale=scale)
     seconds["geometry"] = time.perf_counter() - t0
     tell("geometry", 1.0)
 
@@ -161,6 +185,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
 
     report = {
         "degree": degree,
+        "handle_scale": scale,
         "patches": len(decomposition.patches),
         "triangle_faces": sum(1 for p in asm.face_patch if p < 0),
         "skipped_triangles": len(asm.skipped_triangles),

@@ -101,7 +101,7 @@ def _grid_line_claims(grids):
 
 
 def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
-                     crease_angle=CREASE_ANGLE, grids=()) -> MeshEdges:
+                     crease_angle=CREASE_ANGLE, grids=(), handle_scale=1.0) -> MeshEdges:
     """Canonical curve of every mesh edge.
 
     straight_triangles: triangle indices whose edges must be straight (the
@@ -113,6 +113,8 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     so the patch surfaces can drop that knot to multiplicity 2 (C1) and the
     STEP file carries a third fewer poles.  The decision is global and made
     once, so every face still sees the same curve for the same edge.
+    handle_scale: tangent handles are this times a third of the edge (1 follows
+    a circular arc; smaller values pull the curves towards their chords).
     """
     V = np.asarray(vertices, dtype=np.float64)
     T = np.asarray(triangles, dtype=np.int64)
@@ -212,7 +214,7 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         good = curved[ok]
         lo_v = V[ends[good, 0]]
         hi_v = V[ends[good, 1]]
-        length = np.linalg.norm(d[good], axis=1)[:, None] / 3.0
+        length = handle_scale * np.linalg.norm(d[good], axis=1)[:, None] / 3.0
         inner[good, 0] = lo_v + length * tu[:k][ok]
         inner[good, 1] = hi_v - length * tu[k:][ok]
         straight[curved[~ok]] = True  # distrusted tangents and flat edges alike
@@ -251,7 +253,7 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         t = _unit(chord - np.einsum("ij,ij->i", chord, nn)[:, None] * nn)
         la = np.linalg.norm(xa - xv, axis=1)
         lb = np.linalg.norm(xb - xv, axis=1)
-        lam = np.minimum(la, lb) / 3.0
+        lam = handle_scale * np.minimum(la, lb) / 3.0
         cb = np.einsum("ij,ij->i", t, xb - xv) / np.maximum(lb, 1e-300)
         ca = -np.einsum("ij,ij->i", t, xa - xv) / np.maximum(la, 1e-300)
         good = (cb >= math.cos(MAX_TANGENT_ANGLE)) & (ca >= math.cos(MAX_TANGENT_ANGLE)) & (lam > 0)

@@ -97,7 +97,8 @@ def _signed_volume(V, T):
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -> Assembly:
+def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
+             handle_scale: float = 1.0) -> Assembly:
     """Decide the faces, edges and vertices of the result and write them as BRep text."""
     _check(dec, degree)
     V = np.ascontiguousarray(dec.vertices, dtype=np.float64)
@@ -106,7 +107,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True) -
     diag = float(np.linalg.norm(V.max(0) - V.min(0))) if nv else 0.0
     leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
     edges = build_mesh_edges(V, T, straight_triangles=leftover, degree=degree,
-                             grids=[(p.grid, p.periodic) for p in dec.patches])
+                             grids=[(p.grid, p.periodic) for p in dec.patches], handle_scale=handle_scale)
     fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]) if len(T) else np.zeros((0, 3))
 
     patches = list(dec.patches)
