@@ -103,7 +103,7 @@ def test_closed_inputs_give_one_valid_solid_without_free_edges(maker, degree):
 
 def test_volume_of_a_fine_closed_surface_is_within_half_a_percent():
     # 96 x 48 quads: the mesh itself is within 0.4 % of the torus it samples
-    res = build_shape(H.torus(m=96, n=48), check=False)
+    res = build_shape(H.torus(m=96, n=48), check=False, fit_volume=False)
     assert res.report["volume_error"] < 0.005
 
 

@@ -69,6 +69,8 @@ def test_volume_within_half_a_percent_of_the_mesh(converted):
     name, V, T, dec, res = converted
     assert res.report["mesh_volume"] == pytest.approx(_mesh_volume(V, T), rel=1e-12)
     assert res.report["volume_error"] < 0.005, name
+    # these meshes are fine enough that the smooth fit needs no shortened handles
+    assert res.report["handle_scale"] == 1.0, name
 
 
 def test_every_patch_vertex_lies_on_its_face(converted):
