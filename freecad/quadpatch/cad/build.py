@@ -52,7 +52,7 @@ def shape_from_brep_text(text: str):
     """OpenCASCADE's reader applied to BRep text (what build_shape uses)."""
     Part = load_part()
     shape = Part.Shape()
-    shape.importBrepFromString(text)
+    shape.importBrepFromString(text, False)  # no progress indicator: may run off the GUI thread
     if shape.isNull():
         raise RuntimeError("OpenCASCADE could not read the generated BRep text")
     return _typed(Part, shape)
