@@ -25,6 +25,9 @@ import numpy as np
 CORNER = ((0, 0), (0, 1), (1, 1), (1, 0))
 STEP = ((-1, 0), (0, 1), (1, 0), (0, -1))   # up, right, down, left
 MIN_PERIOD = 3
+# A polygon stops trying to close after this many failed periods (each try
+# costs O(polygon); around irregular vertices small false "wraps" abound).
+MAX_PERIOD_TRIES = 8
 
 
 @dataclass
@@ -272,7 +275,7 @@ class _Builder:
             axis, p = 0, abs(dr)
         else:
             return False
-        if p < MIN_PERIOD or (axis, p) in failed:
+        if p < MIN_PERIOD or (axis, p) in failed or len(failed) >= MAX_PERIOD_TRIES:
             return False
         period = list(poly.period)
         period[axis] = p

@@ -108,8 +108,7 @@ class Patch:
 
     @property
     def quads(self) -> int:
-        m, n = self.shape
-        return m * n
+        return len(self.triangles) // 2
 
 
 @dataclass

@@ -11,10 +11,37 @@ from typing import Callable, List, Tuple
 
 import numpy as np
 
-from .labelling import Polygon, unpack
+from .labelling import WIDTH, Polygon, unpack
 from .model import Patch
 
 Rect = Tuple[int, int, int, int]
+
+
+# Polygons of at most this many quads take a plain-Python path: most polygons
+# are small, and numpy's per-call overhead would dominate them.
+SMALL_POLYGON = 64
+
+
+def _small_polygon_patches(poly: Polygon, dissect, quad_tris, rep) -> List[Patch]:
+    rc = [(divmod(k, WIDTH), q) for k, q in poly.cells.items()]
+    r0 = min(r for (r, _), _ in rc)
+    c0 = min(c for (_, c), _ in rc)
+    h = max(r for (r, _), _ in rc) - r0 + 1
+    w = max(c for (_, c), _ in rc) - c0 + 1
+    mask = [[False] * w for _ in range(h)]
+    qgrid = [[-1] * w for _ in range(h)]
+    for (r, c), q in rc:
+        mask[r - r0][c - c0] = True
+        qgrid[r - r0][c - c0] = q
+    points = poly.points
+    base = r0 * WIDTH + c0
+    patches = []
+    for pr, pc, ph, pw in dissect(mask):
+        grid = [[points[base + (pr + i) * WIDTH + pc + j] for j in range(pw + 1)] for i in range(ph + 1)]
+        cells = [qgrid[pr + i][pc + j] for i in range(ph) for j in range(pw)]
+        patches.append(Patch(grid=rep[np.array(grid, dtype=np.int64)],
+                             triangles=quad_tris[cells].reshape(-1), periodic=(False, False)))
+    return patches
 
 
 def _seam(mask: np.ndarray, axis: int) -> int:
@@ -31,6 +58,8 @@ def polygon_patches(poly: Polygon, dissect: Callable[[np.ndarray], List[Rect]],
     quad_tris: (Q, 2) input triangles of each quad; rep: welded vertex -> input
     vertex index.
     """
+    if not poly.period[0] and not poly.period[1] and len(poly.cells) <= SMALL_POLYGON:
+        return _small_polygon_patches(poly, dissect, quad_tris, rep)
     keys = unpack(np.fromiter(poly.cells.keys(), dtype=np.int64, count=len(poly.cells)))
     qids = np.fromiter(poly.cells.values(), dtype=np.int64, count=len(keys))
     origin = [0, 0]
