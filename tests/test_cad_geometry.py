@@ -171,3 +171,21 @@ def test_c1_knots_drop_vertex_rows_but_keep_the_surface_through_the_vertices():
             if key in curves:
                 assert np.allclose(curves[key], r, atol=1e-15)
             curves[key] = r
+
+
+def test_edges_beside_leftover_triangles_stay_on_their_chord_when_they_continue_a_curve():
+    dec = H.sheet()
+    e = build_mesh_edges(dec.vertices, dec.triangles, dec.leftover_triangles,
+                         grids=[(p.grid, p.periodic) for p in dec.patches])
+    tri_edges = np.unique(e.lookup(dec.triangles[dec.leftover_triangles][:, [0, 1, 2]].ravel(),
+                                   dec.triangles[dec.leftover_triangles][:, [1, 2, 0]].ravel()))
+    assert e.straight[tri_edges].all()
+    uneven = tri_edges[(e.partner[tri_edges] >= 0).any(axis=1)]
+    assert len(uneven) > 0  # some of them do continue a curved patch side C1
+    a, b = dec.vertices[e.ends[uneven, 0]], dec.vertices[e.ends[uneven, 1]]
+    for k in range(2):
+        p = e.inner[uneven, k]
+        s = np.einsum("ij,ij->i", p - a, b - a) / np.einsum("ij,ij->i", b - a, b - a)
+        assert np.allclose(p, a + s[:, None] * (b - a), atol=1e-14)   # on the line
+        assert np.all((s > 0) & (s < 1))                              # and between its ends
+    assert not e.linear[uneven].any()

@@ -28,7 +28,8 @@ class MeshEdges:
     keys:     sorted int64 ``lo * n_vertices + hi`` (lo < hi), one per edge.
     ends:     (E, 2) vertex indices (lo, hi).
     tri_count:(E,) number of triangles using the edge.
-    straight: (E,) True where the edge's curve is the straight segment.
+    straight: (E,) True where the edge's curve is the straight segment (its handles
+              may be uneven where it continues a curved edge: see ``linear``).
     inner:    (E, 2, 3) the two inner Bezier control points, the first next to ``lo``.
     partner:  (E, 2) at each end (0: lo, 1: hi), the edge whose curve continues this one
               with a mirrored handle (C1 with uniform knots), or -1.
@@ -41,6 +42,11 @@ class MeshEdges:
     straight: np.ndarray
     inner: np.ndarray
     partner: np.ndarray = None
+
+    @property
+    def linear(self) -> np.ndarray:
+        """(E,) True where the curve is the straight segment with evenly spaced handles (a degree-1 line)."""
+        return self.straight & (self.partner < 0).all(axis=1)
 
     def end_of(self, e, v) -> np.ndarray:
         """0 where vertex v is the lo end of edge e, 1 where it is the hi end."""
@@ -239,7 +245,10 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         pairs = pairs[keep]
         ea, ka = pairs[:, 0] // 2, pairs[:, 0] % 2
         eb, kb = pairs[:, 1] // 2, pairs[:, 1] % 2
-        keep = ~straight[ea] & ~straight[eb] & (ea != eb)
+        # a straight edge may continue a curved one (the curve leaves along the
+        # line, the line keeps its shape with a shorter handle); two straight
+        # ones may not (they would have to be collinear)
+        keep = ~(straight[ea] & straight[eb]) & (ea != eb)
         ea, ka, eb, kb = ea[keep], ka[keep], eb[keep], kb[keep]
         vv = ends[ea, ka]
         xa = V[ends[ea, 1 - ka]]
@@ -251,6 +260,9 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         nn = _unit(na + nb)
         chord = xb - xa
         t = _unit(chord - np.einsum("ij,ij->i", chord, nn)[:, None] * nn)
+        sa, sb = straight[ea], straight[eb]
+        t[sa] = _unit(xv[sa] - xa[sa])
+        t[sb] = _unit(xb[sb] - xv[sb])
         la = np.linalg.norm(xa - xv, axis=1)
         lb = np.linalg.norm(xb - xv, axis=1)
         lam = handle_scale * np.minimum(la, lb) / 3.0

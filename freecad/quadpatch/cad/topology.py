@@ -282,23 +282,18 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     surf_of_face = [0] * n_faces
     for f, net in enumerate(nets):
         surf_of_face[f] = bt.bspline_surface(net)
-    tri_frames = []
+    tri_X = tri_Y = None
     if len(tri_faces):
+        # plane of each leftover triangle: origin at its first corner, x along its first side
         a, b, c = V[tri_v[:, 0]], V[tri_v[:, 1]], V[tri_v[:, 2]]
         X = b - a
         X /= np.linalg.norm(X, axis=1)[:, None]
         N = np.cross(b - a, c - a)
         N /= np.linalg.norm(N, axis=1)[:, None]
         Y = np.cross(N, X)
-        # 2D coordinates of the three corners in each triangle's plane
-        uvc = np.stack([
-            np.zeros((len(a), 2)),
-            np.stack([np.einsum("ij,ij->i", b - a, X), np.einsum("ij,ij->i", b - a, Y)], 1),
-            np.stack([np.einsum("ij,ij->i", c - a, X), np.einsum("ij,ij->i", c - a, Y)], 1),
-        ], axis=1)
         for k in range(len(tri_faces)):
             surf_of_face[n_p + k] = bt.plane(a[k], N[k], X[k], Y[k])
-        tri_frames = uvc
+        tri_X, tri_Y = X, Y
 
     vert_handle: Dict[int, tuple] = {}
 
@@ -319,7 +314,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     pa = all_v[not_last]
     pb = all_v[np.flatnonzero(not_last) + 1]
     all_ctrl = edges.controls(pa, pb) if len(pa) else np.zeros((0, 2, 3))
-    all_straight = edges.straight[np.concatenate(seg_eids)] if seg_eids else np.zeros(0, bool)
+    all_straight = edges.linear[np.concatenate(seg_eids)] if seg_eids else np.zeros(0, bool)
     interior = not_last.copy()
     interior[v_off[:-1]] = False
     ii = np.flatnonzero(interior)
@@ -332,7 +327,8 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         k = int(seg_k[seg])
         if degree == 1 or bool(all_straight[e_off[seg]:e_off[seg + 1]].all()):
             poles = V[verts]
-            curve = bt.bspline_curve(1, poles, range(k + 1), [2] + [1] * (k - 1) + [2])
+            cdeg, cmults = 1, [2] + [1] * (k - 1) + [2]
+            curve = bt.bspline_curve(1, poles, range(k + 1), cmults)
         else:
             ctrl = all_ctrl[e_off[seg]:e_off[seg + 1]]
             poles = np.empty((3 * k + 1, 3))
@@ -350,6 +346,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
                         keep[3 * i] = False
                         mults[i] = 2
                     poles = poles[keep]
+            cdeg, cmults = 3, mults
             curve = bt.bspline_curve(3, poles, range(k + 1), mults)
         pcs, seams = [], []
         by_face: Dict[int, list] = {}
@@ -361,12 +358,13 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 if pc[0] == "uv":
                     ids.append(bt.line2d(pc[1], pc[2]))
                 else:
+                    # the 3D curve's own poles in the triangle's plane: the same
+                    # curve, parameter for parameter
                     t = f - n_p
-                    i0, i1 = pc[1], (pc[1] + 1) % 3
-                    p0, p1 = tri_frames[t][i0], tri_frames[t][i1]
-                    if not same:
-                        p0, p1 = p1, p0
-                    ids.append(bt.bspline_curve2d(1, [p0, p1], [0.0, 1.0], [2, 2]))
+                    o = V[tri_v[t, 0]]
+                    rel = poles - o
+                    uv = np.stack([rel @ tri_X[t], rel @ tri_Y[t]], axis=1)
+                    ids.append(bt.bspline_curve2d(cdeg, uv, [float(i) for i in range(k + 1)], cmults))
             if len(ids) == 2:
                 seams.append((ids[0], ids[1], surf_of_face[f]))
             else:
