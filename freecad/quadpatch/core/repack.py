@@ -59,9 +59,10 @@ def _copy(p: Growing) -> Growing:
     return Growing([r[:] for r in p.grid], [r[:] for r in p.cells], p.periodic[:], [s[:] for s in p.sides])
 
 
-def _children(g: Grower, p: Growing):
-    """p grown by one best row on each side that can take one (p's triangles
-    are free on entry and on return)."""
+def _children(g: Grower, p: Growing, pkey: int, local, known):
+    """(child, key) for p grown by one best row on each side that can take one,
+    skipping children whose triangle set (key) is already known.  p's
+    triangles are free on entry and on return."""
     used = g.used
     tris = _tris(p)
     for t in tris:
@@ -74,11 +75,16 @@ def _children(g: Grower, p: Growing):
         got = g.try_side(p, side, verts, [None] * 4)
         if got is None:
             continue
+        key = pkey
+        for c in got[2]:
+            key |= (1 << local[c[2]]) | (1 << local[c[3]])
+        if key in known:
+            continue
         q = _copy(p)
         g.apply(q, side, got[1], got[2], got[3], set(verts))
         for c in got[2]:
             used[c[2]] = used[c[3]] = 0
-        out.append(q)
+        out.append((q, key))
     for t in tris:
         used[t] = 0
     return out
@@ -214,14 +220,13 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
                     if key not in rects:
                         p = g.seed(a, b, corners[4 * r:4 * r + 4], take=False)
                         rects[key] = p
-                        frontier.append(p)
+                        frontier.append((p, key))
         over = False
         while frontier and not over:
-            for q in _children(g, frontier.pop()):
-                key = key_of(q)
+            for q, key in _children(g, *frontier.pop(), local, rects):
                 if key not in rects:
                     rects[key] = q
-                    frontier.append(q)
+                    frontier.append((q, key))
                     if len(rects) > ZONE_RECTANGLES:
                         over = True
                         break
