@@ -194,7 +194,7 @@ def write_png(path, img):
         fh.write(png)
 
 
-def render_png(shape, face_patch, path, size=(960, 720), samples=3, view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
+def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
     """Draw ``shape`` with each patch face in its own blue and leftover-triangle faces green.
 
     face_patch: one entry per ``shape.Faces`` (patch index, or -1 for a
@@ -204,6 +204,13 @@ def render_png(shape, face_patch, path, size=(960, 720), samples=3, view=(1.0, -
     faces = shape.Faces
     if len(face_patch) != len(faces):
         raise ValueError(f"face_patch has {len(face_patch)} entries but the shape has {len(faces)} faces")
+    if samples is None:
+        # about half a million triangles at most: finer than the pixels of a big mesh anyway
+        cells = 0
+        for f, p in zip(faces, face_patch):
+            if p >= 0 and f.Surface.TypeId == "Part::GeomBSplineSurface":
+                cells += max(1, len(f.Surface.getUKnots()) - 1) * max(1, len(f.Surface.getVKnots()) - 1)
+        samples = int(max(1, min(3, (250_000 / max(1, cells)) ** 0.5)))
     all_tris, all_cols = [], []
     for f, p in zip(faces, face_patch):
         t = _face_triangles(f, samples)
