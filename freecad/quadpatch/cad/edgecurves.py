@@ -241,8 +241,29 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         slots, count = np.unique(pairs[:, 0], return_counts=True)
         unique_slot = np.zeros(2 * E, bool)
         unique_slot[slots[count == 1]] = True
-        keep = unique_slot[pairs[:, 0]] & unique_slot[pairs[:, 1]] & (pairs[:, 0] < pairs[:, 1])
-        pairs = pairs[keep]
+        pairs = pairs[pairs[:, 0] < pairs[:, 1]]
+        clear = unique_slot[pairs[:, 0]] & unique_slot[pairs[:, 1]]
+        # Where two grid lines claim different continuations of one edge (two
+        # patch sides parting at a vertex), the straightest claim wins.
+        contested = pairs[~clear]
+        if len(contested):
+            ce = contested // 2
+            ck = contested % 2
+            cv = ends[ce[:, 0], ck[:, 0]]
+            da = _unit(V[cv] - V[ends[ce[:, 0], 1 - ck[:, 0]]])
+            db = _unit(V[ends[ce[:, 1], 1 - ck[:, 1]]] - V[cv])
+            order = np.argsort(-np.einsum("ij,ij->i", da, db), kind="stable")
+            taken = set()
+            won = []
+            for i in order.tolist():
+                x, y = int(contested[i, 0]), int(contested[i, 1])
+                if x not in taken and y not in taken:
+                    taken.add(x)
+                    taken.add(y)
+                    won.append(i)
+            pairs = np.concatenate([pairs[clear], contested[np.sort(np.asarray(won, dtype=np.int64))]])
+        else:
+            pairs = pairs[clear]
         ea, ka = pairs[:, 0] // 2, pairs[:, 0] % 2
         eb, kb = pairs[:, 1] // 2, pairs[:, 1] % 2
         # a straight edge may continue a curved one (the curve leaves along the
