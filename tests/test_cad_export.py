@@ -121,3 +121,55 @@ def test_run_convert_bad_mesh_raises_and_leaves_nothing(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["bad.obj"]
     with pytest.raises(MeshError):
         run_convert(str(bad), str(tmp_path / "missing" / "out.step"))
+
+
+def _refuse_memory(monkeypatch, free):
+    """Pretend the machine has only ``free`` bytes available (check_memory looks the function up at call time)."""
+    from freecad.quadpatch.core import pipeline
+    monkeypatch.setattr(pipeline, "available_memory", lambda: free)
+
+
+def test_run_convert_refuses_a_mesh_too_big_for_memory_before_any_work(tmp_path, monkeypatch):
+    from freecad.quadpatch.cad.build import CAD_BYTES_PER_TRIANGLE
+    from freecad.quadpatch.core import pipeline
+    mesh = tmp_path / "torus.obj"
+    V, T = meshgen.torus(20, 16, seed=1)
+    meshgen.write_obj(str(mesh), V, T)
+    # Enough for the core (1600 B/triangle) but not for the CAD layer: the
+    # CAD check must be the one that refuses, and before decompose runs.
+    free = int(len(T) * (pipeline.BYTES_PER_TRIANGLE + CAD_BYTES_PER_TRIANGLE) / 2 / 0.8)
+    _refuse_memory(monkeypatch, free)
+    pipeline.check_memory(len(T))       # the core alone would go ahead
+    stages = []
+    with pytest.raises(MeshError, match="memory") as err:
+        run_convert(str(mesh), str(tmp_path / "out.step"), iges_path=str(tmp_path / "out.igs"),
+                    json_path=str(tmp_path / "r.json"), png_path=str(tmp_path / "p.png"),
+                    progress=lambda s, f: stages.append(s))
+    message = str(err.value)
+    assert "converting it to CAD surfaces" in message and f"{len(T):,} triangles" in message
+    assert "\n" not in message
+    assert not any(s.startswith("decompose") for s in stages), "refused after the decomposition"
+    assert sorted(os.listdir(tmp_path)) == ["torus.obj"]
+
+
+def test_build_shape_checks_memory_too(monkeypatch):
+    dec = H.sheet()
+    _refuse_memory(monkeypatch, 1000)
+    with pytest.raises(MeshError, match="converting it to CAD surfaces needs about .* of memory"):
+        build_shape(dec)
+    _refuse_memory(monkeypatch, None)    # MemAvailable unknown: no check
+    assert build_shape(dec).report["faces"] > 0
+
+
+def test_outputs_get_the_usual_file_mode(tmp_path):
+    old = os.umask(0o027)
+    try:
+        mesh = tmp_path / "torus.obj"
+        meshgen.write_obj(str(mesh), *meshgen.torus(20, 16, seed=1))
+        out = {k: str(tmp_path / f"t.{k}") for k in ("step", "igs", "json", "png")}
+        run_convert(str(mesh), out["step"], iges_path=out["igs"], json_path=out["json"], png_path=out["png"])
+    finally:
+        os.umask(old)
+    for p in out.values():
+        assert os.stat(p).st_mode & 0o777 == 0o640, p     # 0666 & ~umask, not mkstemp's 0600
+    assert sorted(os.listdir(tmp_path)) == sorted(["torus.obj"] + [os.path.basename(p) for p in out.values()])

@@ -172,3 +172,60 @@ def test_same_command_line_inside_freecadcmd(tmp_path, torus_obj):
     bad = subprocess.run(["freecadcmd", script, "--", "decompose", str(tmp_path / "none.stl")],
                          capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
     assert bad.returncode == 2 and "quadpatch: error" in bad.stdout + bad.stderr
+
+
+def _have_freecad():
+    try:
+        from freecad.quadpatch.fcenv import load_part
+        load_part()
+        return True
+    except ImportError:
+        return False
+
+
+needs_freecad = pytest.mark.skipif(not _have_freecad(), reason="FreeCAD is not available")
+
+
+@needs_freecad
+def test_outputs_get_the_usual_file_mode(tmp_path, torus_obj):
+    old = os.umask(0o022)          # inherited by the subprocess
+    try:
+        dec = run("decompose", str(torus_obj), "--json", str(tmp_path / "d.json"))
+        conv = run("convert", str(torus_obj), "-o", str(tmp_path / "c.step"), "--iges", str(tmp_path / "c.igs"),
+                   "--json", str(tmp_path / "c.json"))
+    finally:
+        os.umask(old)
+    assert dec.returncode == 0, dec.stderr
+    assert conv.returncode == 0, conv.stderr
+    for name in ("d.json", "c.step", "c.igs", "c.json"):
+        assert os.stat(tmp_path / name).st_mode & 0o777 == 0o644, name    # not mkstemp's 0600
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".quadpatch-")]
+
+
+def run_with_memory(free, *args):
+    """The CLI in a subprocess that believes only ``free`` bytes of memory are available."""
+    code = ("import sys\n"
+            "from freecad.quadpatch.core import pipeline\n"
+            f"pipeline.available_memory = lambda: {free}\n"
+            "from freecad.quadpatch.cli import main\n"
+            "sys.exit(main(sys.argv[1:]))\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = ROOT
+    return subprocess.run([sys.executable, "-c", code, *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+@needs_freecad
+def test_convert_refuses_a_mesh_too_big_for_memory(tmp_path, torus_obj):
+    ntri = 2 * 20 * 16
+    free = int(ntri * 2400 / 0.8)  # enough to decompose (1600 B/triangle), not to convert (3200)
+    out = tmp_path / "out.step"
+    res = run_with_memory(free, "convert", str(torus_obj), "-o", str(out), "--json", str(tmp_path / "r.json"))
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert "Traceback" not in res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("quadpatch: error")]
+    assert len(lines) == 1 and "memory" in lines[0] and f"{ntri:,} triangles" in lines[0], res.stderr
+    assert "decompose" not in res.stderr, "refused only after the decomposition"
+    assert sorted(os.listdir(tmp_path)) == ["torus.obj"]
+    ok = run_with_memory(free, "decompose", str(torus_obj))
+    assert ok.returncode == 0, ok.stderr

@@ -93,6 +93,26 @@ def test_keywords_follow_the_core_and_properties_take_degrees(layers, doc):
     assert obj2.Qmax.Value == pytest.approx(45.0)
 
 
+def test_leftover_price_and_phi_floor_reach_the_core(layers, doc):
+    obj = make_patches(add_mesh(doc))
+    params = layers.CALLS[-1][2]
+    core = feature.Params()
+    assert (params.leftover_price, params.phi_floor) == (core.leftover_price, core.phi_floor)  # exactly
+    assert obj.LeftoverPrice == core.leftover_price and obj.PhiFloor.Value == pytest.approx(120.0)
+    obj2 = make_patches(add_mesh(doc, name="Other"), leftover_price=1.0, phi_floor=2.0)
+    params = layers.CALLS[-1][2]
+    assert params.leftover_price == 1.0 and params.phi_floor == pytest.approx(2.0)
+    assert obj2.PhiFloor.Value == pytest.approx(math.degrees(2.0))      # keywords in radians, property in degrees
+    obj2.PhiFloor = 130.0
+    obj2.LeftoverPrice = 0.7
+    doc.recompute()
+    params = layers.CALLS[-1][2]
+    assert params.phi_floor == pytest.approx(math.radians(130.0)) and params.leftover_price == pytest.approx(0.7)
+    obj2.LeftoverPrice = 0.0                                            # the core's own validation message
+    doc.recompute()
+    assert "leftover_price" in obj2.Status and obj2.Shape.isNull()
+
+
 def test_changing_a_parameter_and_recomputing_rebuilds(layers, doc):
     obj = make_patches(add_mesh(doc))
     calls = len(layers.CALLS)
@@ -159,8 +179,11 @@ def test_defaults_are_the_core_s_and_the_preferences_page_shows_them():
     defaults = {p[0]: p[4] for p in feature.PARAMETERS}
     assert defaults["Qmax"] == pytest.approx(math.degrees(core.q_max))
     assert defaults["PhiMin"] == pytest.approx(math.degrees(core.phi_min))
-    assert (defaults["Method"], defaults["MinPolygonQuads"], defaults["MinPatchQuads"], defaults["Periodic"]) == \
-        (core.method, core.min_polygon_quads, core.min_patch_quads, core.periodic)
+    assert defaults["PhiFloor"] == pytest.approx(math.degrees(core.phi_floor))
+    assert math.radians(defaults["PhiFloor"]) == core.phi_floor
+    assert (defaults["Method"], defaults["MinPolygonQuads"], defaults["MinPatchQuads"], defaults["Periodic"],
+            defaults["LeftoverPrice"]) == \
+        (core.method, core.min_polygon_quads, core.min_patch_quads, core.periodic, core.leftover_price)
     ui = ET.parse(os.path.join(HERE, "..", "resources", "ui", "preferences.ui"))
     shown = {}
     for w in ui.iter("widget"):
@@ -212,6 +235,33 @@ def test_save_and_reopen_keeps_parameters_results_and_recomputes(layers, doc, tm
         FreeCAD.closeDocument(reopened.Name)
 
 
+def test_a_document_saved_before_leftover_price_and_phi_floor_existed_loads_and_recomputes(layers, doc, tmp_path):
+    obj = make_patches(add_mesh(doc), leftover_price=0.9, phi_floor=2.2)
+    path = str(tmp_path / "new.FCStd")
+    doc.saveAs(path)
+    name = obj.Name
+    obj.removeProperty("LeftoverPrice")      # what a document of the previous version holds
+    obj.removeProperty("PhiFloor")
+    assert "LeftoverPrice" not in obj.PropertiesList
+    old_path = str(tmp_path / "old.FCStd")
+    doc.saveAs(old_path)
+    FreeCAD.closeDocument(doc.Name)
+    for p, price, floor in ((path, 0.9, 2.2), (old_path, 0.4, 2 * math.pi / 3)):
+        reopened = FreeCAD.openDocument(p)
+        try:
+            again = reopened.getObject(name)
+            assert again.LeftoverPrice == pytest.approx(price)
+            assert again.PhiFloor.Value == pytest.approx(math.degrees(floor))
+            assert again.getGroupOfProperty("PhiFloor") == "Decomposition"
+            again.touch()
+            reopened.recompute()
+            assert again.Status == "OK" and again.Faces == 10
+            params = layers.CALLS[-1][2]
+            assert params.leftover_price == pytest.approx(price) and params.phi_floor == pytest.approx(floor)
+        finally:
+            FreeCAD.closeDocument(reopened.Name)
+
+
 def test_creation_and_edits_undo_and_redo(layers, doc):
     mesh = add_mesh(doc)
     doc.recompute()
@@ -239,16 +289,21 @@ def test_preferences_give_the_defaults(layers, doc):
     grp.SetFloat("Qmax", 60.0)
     grp.SetInt("Method", feature.METHODS.index("paper"))
     grp.SetBool("KeepTriangles", False)
+    grp.SetFloat("LeftoverPrice", 1.0)       # what the preferences page's double spin boxes write
+    grp.SetFloat("PhiFloor", 140.0)
     try:
         obj = make_patches(add_mesh(doc))
         assert feature.Params().method != "paper"
         assert obj.Qmax.Value == pytest.approx(60.0) and obj.Method == "paper" and obj.KeepTriangles is False
+        assert obj.LeftoverPrice == 1.0 and obj.PhiFloor.Value == pytest.approx(140.0)
         obj2 = make_patches(add_mesh(doc, name="Other"), keep_triangles=True)   # explicit beats preference
         assert obj2.KeepTriangles is True
     finally:
         grp.RemFloat("Qmax")
         grp.RemInt("Method")
         grp.RemBool("KeepTriangles")
+        grp.RemFloat("LeftoverPrice")
+        grp.RemFloat("PhiFloor")
     assert feature.preference_defaults()["Qmax"] == 90.0
 
 
@@ -280,3 +335,34 @@ def test_real_layers_keep_the_mesh_placement(doc):
     mesh.Placement = FreeCAD.Placement(FreeCAD.Vector(100, 0, 0), FreeCAD.Rotation())
     obj = make_patches(mesh)
     assert obj.Shape.BoundBox.XMin == pytest.approx(100, abs=1e-6)
+
+
+def test_real_layers_follow_method_and_leftover_price(doc):
+    import meshgen
+    from freecad.quadpatch.core import decompose
+    from freecad.quadpatch.meshio import mesh_to_arrays
+    v, t = meshgen.fig6()     # the paper's Fig. 6: irregular vertices, where the price matters
+    mesh = doc.addObject("Mesh::Feature", "Fig6")
+    mesh.Mesh = standin.make_mesh(v, t)
+    arrays = mesh_to_arrays(mesh.Mesh)
+
+    def core(**params):
+        dec = decompose(*arrays, **params)
+        return dec.stats["patches"], dec.stats["leftover_triangles"]
+
+    def shown(o):
+        return o.Patches, o.LeftoverTriangles
+
+    # On this mesh the three settings give three different results (the
+    # same arrays as the feature's: FreeCAD's mesh renumbers the vertices).
+    paper, cheap, dear = core(method="paper"), core(leftover_price=0.4), core(leftover_price=1.0)
+    assert len({paper, cheap, dear}) == 3
+    obj = make_patches(mesh, method="paper")
+    assert obj.Method == "paper" and shown(obj) == paper
+    obj.Method = "improved"
+    doc.recompute()
+    assert obj.LeftoverPrice == 0.4 and shown(obj) == cheap
+    obj.LeftoverPrice = 1.0
+    doc.recompute()
+    assert obj.Status == "OK" and shown(obj) == dear
+    assert obj.Faces == len(obj.Shape.Faces) == dear[0] + dear[1]

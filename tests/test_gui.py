@@ -217,6 +217,11 @@ def test_gui_session_linked_into_mod(tmp_path):
 
     t = r["task_panel"]
     assert t["opened"]
+    assert sorted(t["shown"]) == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
+                                         "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
+    assert all(w["tooltip"] for w in t["shown"].values())
+    assert t["shown"]["LeftoverPrice"]["value"] == 0.4 and t["shown"]["LeftoverPrice"]["minimum"] > 0
+    assert t["shown"]["PhiFloor"]["value"] == 120.0
     assert t["applied"]["faces"] == d["patches"] and t["applied"]["qmax"] == 60.0
     assert f"{d['patches']} patches" in t["applied"]["text"], "Apply shows the new numbers"
     assert t["cancelled"] == {"params_restored": True, "faces": d["faces"], "dialog_closed": True}
@@ -254,8 +259,8 @@ def test_gui_session_linked_into_mod(tmp_path):
 
     p = r["preferences"]
     assert "QuadPatch" in p["groups"]
-    assert p["widgets"] == sorted(["Qmax", "PhiMin", "Method", "MinPolygonQuads", "MinPatchQuads",
-                                   "Periodic", "Degree", "KeepTriangles"])
+    assert p["widgets"] == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
+                                   "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
     assert p["saved_qmax"] == 70.0 and p["new_feature_qmax"] == 70.0
 
 

@@ -12,9 +12,9 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 
+from .atomic import write_text_atomic
 from .core.model import METHODS, MeshError, Params
 
 EXIT_BAD_INPUT = 2
@@ -82,23 +82,6 @@ def parser():
     return p
 
 
-def write_atomic(path, text):
-    """Write via a temporary file in the same folder, then rename: all or nothing."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".quadpatch-", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _progress(stage, fraction):
     """One stderr line per stage event: 0 = starting, else done up to fraction."""
     if fraction <= 0:
@@ -128,7 +111,7 @@ def cmd_decompose(args):
     report = dec.to_dict()
     report["source"] = os.path.abspath(args.mesh)
     if args.json:
-        write_atomic(args.json, json.dumps(report, separators=(",", ":"), sort_keys=True))
+        write_text_atomic(args.json, json.dumps(report, separators=(",", ":"), sort_keys=True))
     s = dec.stats
     print(f"{os.path.basename(args.mesh)}: {s['triangles']} triangles -> {s['patches']} patches "
           f"({s['patches_ge2_quads']} of >= 2 quads), coverage {100 * s['coverage']:.2f} %, "

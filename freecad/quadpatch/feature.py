@@ -28,17 +28,33 @@ _READ_ONLY, _HIDDEN, _OUTPUT = 1, 4, 8
 # (FreeCAD's unit for App::PropertyAngle) and radians in the core.  The
 # decomposition's defaults are the core's own (Params()).
 _CORE = Params()
+
+
+def _degrees(radians):
+    # Rounded so that 2*pi/3 shows as 120 (not 119.99999999999999); radians()
+    # of the rounded value gives the core's default back exactly.
+    return round(math.degrees(radians), 9)
+
+
 PARAMETERS = (
     ("Qmax", "App::PropertyAngle", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "Largest quad quality Q (Eq. 1 of the paper) that may be formed; "
                        "the paper uses 90 degrees. Larger values form more, less regular quads."),
-     math.degrees(_CORE.q_max)),
+     _degrees(_CORE.q_max)),
     ("PhiMin", "App::PropertyAngle", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "Smallest dihedral angle between the two triangles of a quad; "
-                       "sharper folds are never merged. The paper uses 150 degrees."), math.degrees(_CORE.phi_min)),
+                       "sharper folds are never merged. The paper uses 150 degrees."), _degrees(_CORE.phi_min)),
     ("Method", "App::PropertyEnumeration", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "'paper' reproduces the published method, "
                        "'improved' is QuadPatch's own refinement."), _CORE.method),
+    ("LeftoverPrice", "App::PropertyFloat", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "Improved method: what one leftover triangle costs, in patches, when "
+                       "small patches are re-packed. 0.4 gives the fewest patches, 1 the fewest CAD faces."),
+     _CORE.leftover_price),
+    ("PhiFloor", "App::PropertyAngle", "Decomposition",
+     QT_TRANSLATE_NOOP("App::Property", "Improved method: isolated folds (noise, not part of a crease) may be "
+                       "merged down to this dihedral angle instead of PhiMin; PhiMin or more turns it off."),
+     _degrees(_CORE.phi_floor)),
     ("MinPolygonQuads", "App::PropertyInteger", "Decomposition",
      QT_TRANSLATE_NOOP("App::Property", "Quad regions with fewer quads are dropped and their "
                        "triangles left over."), _CORE.min_polygon_quads),
@@ -55,6 +71,7 @@ PARAMETERS = (
                        "shape stays closed."), True),
 )
 PARAMETER_NAMES = tuple(p[0] for p in PARAMETERS)
+ANGLE_NAMES = tuple(p[0] for p in PARAMETERS if p[1] == "App::PropertyAngle")   # degrees here, radians in the core
 DEGREES = (1, 3)   # what cad.build_shape builds: bilinear or bicubic faces
 
 RESULTS = (
@@ -92,7 +109,7 @@ def preference_defaults():
     grp = FreeCAD.ParamGet(PREFERENCES)
     values = {}
     for name, ptype, _group, _tip, default in PARAMETERS:
-        if ptype == "App::PropertyAngle":
+        if ptype in ("App::PropertyAngle", "App::PropertyFloat"):
             values[name] = grp.GetFloat(name, default)
         elif ptype == "App::PropertyEnumeration":
             index = grp.GetInt(name, METHODS.index(default))
@@ -121,7 +138,7 @@ def set_parameters(obj, values):
         if name not in PARAMETER_NAMES:
             raise QuadPatchError(f"unknown QuadPatch parameter {key!r}; known: "
                                  f"{', '.join(sorted(set(_KEYWORDS) | set(PARAMETER_NAMES)))}")
-        if name in ("Qmax", "PhiMin") and key != name:
+        if name in ANGLE_NAMES and key != name:
             value = math.degrees(value)   # keyword arguments follow the core: radians
         try:
             setattr(obj, name, value)
@@ -131,7 +148,7 @@ def set_parameters(obj, values):
 
 # make_patches keyword -> property; angles given as keywords are radians like the core's Params.
 _KEYWORDS = {"q_max": "Qmax", "phi_min": "PhiMin", "method": "Method", "min_polygon_quads": "MinPolygonQuads",
-             "min_patch_quads": "MinPatchQuads",
+             "min_patch_quads": "MinPatchQuads", "leftover_price": "LeftoverPrice", "phi_floor": "PhiFloor",
              "periodic": "Periodic", "degree": "Degree", "keep_triangles": "KeepTriangles"}
 
 
@@ -277,6 +294,7 @@ def build(obj):
         raise MeshError(f"parameter Method must be one of {', '.join(METHODS)}")
     params = Params(q_max=math.radians(values["Qmax"]), phi_min=math.radians(values["PhiMin"]),
                     min_polygon_quads=int(values["MinPolygonQuads"]), min_patch_quads=int(values["MinPatchQuads"]),
+                    leftover_price=float(values["LeftoverPrice"]), phi_floor=math.radians(values["PhiFloor"]),
                     periodic=bool(values["Periodic"]),
                     method=str(values["Method"])).validated()
     vertices, triangles = mesh_to_arrays(source.Mesh)
@@ -309,9 +327,10 @@ def build(obj):
 def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):
     """Create a QuadPatch feature decomposing ``mesh_obj`` (a Mesh::Feature) and return it.
 
-    Keyword parameters follow the core and CAD layers (q_max and phi_min in
-    radians, method, min_polygon_quads, periodic, degree, keep_triangles) or
-    use the property names (Qmax and PhiMin in degrees); missing ones come
+    Keyword parameters follow the core and CAD layers (q_max, phi_min and
+    phi_floor in radians, method, leftover_price, min_polygon_quads,
+    min_patch_quads, periodic, degree, keep_triangles) or use the property
+    names (Qmax, PhiMin and PhiFloor in degrees); missing ones come
     from the preferences.  The mesh is hidden in the GUI, never modified.
     With recompute=True a mesh that cannot be processed raises QuadPatchError
     (a MeshError) and leaves the document as it was.

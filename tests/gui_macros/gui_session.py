@@ -140,6 +140,9 @@ def full_session():
     panel = vp.panel
     opened = FreeCADGui.Control.activeDialog()
     before = feature.parameters(obj)
+    shown = {name: {"tooltip": bool(w.toolTip()), "value": w.value() if hasattr(w, "value") else None,
+                    "minimum": w.minimum() if hasattr(w, "minimum") else None}
+             for name, w in panel.widgets.items()}
     panel.widgets["KeepTriangles"].setChecked(False)
     panel.widgets["Qmax"].setValue(60.0)
     press("Apply")
@@ -154,7 +157,7 @@ def full_session():
     press("Ok")
     FreeCADGui.updateGui()
     ranges = {}
-    note("task_panel", opened=opened, applied=applied, cancelled=cancelled,
+    note("task_panel", opened=opened, applied=applied, cancelled=cancelled, shown=shown,
          accepted={"degree": obj.Degree, "status": obj.Status,
                    "dialog_closed": not FreeCADGui.Control.activeDialog()},
          undo_after_ok=list(doc.UndoNames)[:1])

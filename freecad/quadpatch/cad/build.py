@@ -13,6 +13,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
+from ..core import pipeline
 from ..core.model import Decomposition, MeshError
 from ..fcenv import load_part
 from .topology import Assembly, assemble
@@ -25,6 +26,14 @@ VOLUME_TOLERANCE = 0.004
 #: so the samples check the reader and the file format, not the arithmetic.
 MAX_VERTEX_CHECKS = 20_000
 MAX_EDGE_CHECKS = 5_000
+
+#: Peak memory per input triangle of a whole conversion (decompose + build_shape
+#: + STEP), with a margin of about a tenth: measured 2.9 GB for 1,000,000
+#: triangles (the 337 MB of the 69k-triangle bunny are mostly FreeCAD's own
+#: fixed cost).  A mesh that would need more than 80 % of the available memory
+#: is refused up front (core.pipeline.check_memory) instead of swapping the
+#: machine to a halt or being killed by the kernel hours later.
+CAD_BYTES_PER_TRIANGLE = 3200
 
 
 @dataclass
@@ -130,7 +139,8 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
 
     Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
     than one component gives a ``Part.Compound``.  Raises MeshError for bad
-    input (degree other than 1 or 3, malformed patches, nothing to build).
+    input (degree other than 1 or 3, malformed patches, nothing to build)
+    and for a mesh too big for the available memory (CAD_BYTES_PER_TRIANGLE).
     ``fit_volume`` (default) shortens the tangent handles of a coarse closed
     mesh until the solid's volume is within 0.4 % of the mesh's.
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
@@ -157,6 +167,8 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
 
     if not isinstance(decomposition, Decomposition):
         raise MeshError("build_shape needs a Decomposition from freecad.quadpatch.core.decompose")
+    pipeline.check_memory(len(decomposition.triangles), bytes_per_triangle=CAD_BYTES_PER_TRIANGLE,
+                          what="converting it to CAD surfaces")
     seconds = {}
     t0 = time.perf_counter()
     tell("geometry", 0.0)

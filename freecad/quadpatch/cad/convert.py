@@ -11,8 +11,10 @@ import math
 import os
 import time
 
+from ..atomic import write_text_atomic
 from ..core import MeshError, Params, decompose
-from .export import atomic_write, export_iges, export_step
+from ..core import pipeline
+from .export import export_iges, export_step
 
 
 def _json_safe(x):
@@ -31,11 +33,12 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
                 params=None, degree=3, keep_triangles=True, progress=None) -> dict:
     """Convert one mesh file; returns the JSON-safe report (also written to ``json_path``).
 
-    Raises MeshError (one sentence) for a bad mesh, bad parameters or an
-    output folder that does not exist.
+    Raises MeshError (one sentence) for a bad mesh, bad parameters, a mesh
+    too big for the available memory (checked before any work) or an output
+    folder that does not exist.
     """
     from ..meshio import read_mesh
-    from .build import build_shape
+    from .build import CAD_BYTES_PER_TRIANGLE, build_shape
 
     def tell(stage, frac):
         if progress is not None:
@@ -52,6 +55,10 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
     t0 = time.perf_counter()
     tell("read", 0.0)
     vertices, triangles = read_mesh(mesh_path)
+    # Before the decomposition, so that a mesh too big for the CAD stage is
+    # refused in seconds rather than after minutes of work.
+    pipeline.check_memory(len(triangles), bytes_per_triangle=CAD_BYTES_PER_TRIANGLE,
+                          what="converting it to CAD surfaces")
     seconds["read"] = time.perf_counter() - t0
     tell("read", 1.0)
 
@@ -114,11 +121,7 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
         report = _json_safe(report)
         if json_path:
             text = json.dumps(report, indent=2, sort_keys=True) + "\n"
-
-            def write(tmp):
-                with open(tmp, "w", encoding="utf-8") as fh:
-                    fh.write(text)
-            written.append(atomic_write(json_path, write, ".json"))
+            written.append(write_text_atomic(json_path, text, ".json"))
     except BaseException:
         for p in written:
             try:

@@ -9,29 +9,18 @@ file about a fifth smaller and faster to write.
 from __future__ import annotations
 
 import os
-import tempfile
 
+from ..atomic import atomic_write
 from ..fcenv import load_freecad, load_part
 
 
-def atomic_write(path, write, suffix):
-    """Call ``write(tmp_path)`` and rename tmp_path to ``path``; remove tmp_path on any failure."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise FileNotFoundError(f"the output folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=".quadpatch-", suffix=suffix, dir=folder)
-    os.close(fd)
-    try:
-        write(tmp)
-        if not os.path.exists(tmp) or os.path.getsize(tmp) == 0:
-            raise RuntimeError(f"OpenCASCADE wrote nothing for {path}")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+def occ_write(path, write, suffix):
+    """Call ``write(tmp_path)`` (an OpenCASCADE writer) and rename tmp_path to ``path``.
+
+    OpenCASCADE reports some failures only by writing nothing, so an empty
+    result is an error.  See :func:`freecad.quadpatch.atomic.atomic_write`.
+    """
+    return atomic_write(path, write, suffix, empty_message=f"OpenCASCADE wrote nothing for {os.fspath(path)}")
 
 
 def _set_static(name, value):
@@ -51,7 +40,7 @@ def export_step(shape, path, pcurves=False):
         "WriteSurfaceCurveMode", 1)
     changed = _set_static("write.surfacecurve.mode", 1 if pcurves else 0)
     try:
-        return atomic_write(path, shape.exportStep, ".step")
+        return occ_write(path, shape.exportStep, ".step")
     finally:
         if changed:
             _set_static("write.surfacecurve.mode", 1 if restore else 0)
@@ -60,4 +49,4 @@ def export_step(shape, path, pcurves=False):
 def export_iges(shape, path):
     """Write ``shape`` as an IGES file (BRep faces) at ``path`` (atomically); returns the path."""
     load_part()
-    return atomic_write(path, shape.exportIges, ".igs")
+    return occ_write(path, shape.exportIges, ".igs")

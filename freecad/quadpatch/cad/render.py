@@ -200,7 +200,7 @@ def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0
     face_patch: one entry per ``shape.Faces`` (patch index, or -1 for a
     triangle), as returned by build_shape.  The picture is written atomically.
     """
-    from .export import atomic_write
+    from ..atomic import atomic_write
     faces = shape.Faces
     if len(face_patch) != len(faces):
         raise ValueError(f"face_patch has {len(face_patch)} entries but the shape has {len(faces)} faces")
@@ -221,5 +221,5 @@ def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0
     tris = np.concatenate(all_tris) if all_tris else np.zeros((0, 3, 3))
     cols = np.concatenate(all_cols) if all_cols else np.zeros((0, 3))
     img = rasterise(tris, cols, size=size, view=view, up=up)
-    atomic_write(path, lambda p: write_png(p, img), ".png")
+    atomic_write(path, lambda p: write_png(p, img), ".png", empty_message=f"nothing was written to {path}")
     return path

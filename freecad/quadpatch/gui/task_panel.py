@@ -16,6 +16,8 @@ tr = FreeCAD.Qt.translate
 RANGES = {
     "Qmax": (0.0, 360.0, 5.0, 1, " \u00b0"),
     "PhiMin": (0.0, 180.0, 5.0, 1, " \u00b0"),
+    "LeftoverPrice": (0.01, 10.0, 0.1, 2, ""),     # the core needs > 0
+    "PhiFloor": (0.0, 180.0, 5.0, 1, " \u00b0"),
     "MinPolygonQuads": (1, 100000, 1, None, ""),
     "MinPatchQuads": (1, 100000, 1, None, ""),
 }
