@@ -112,6 +112,19 @@ def test_run_convert_writes_every_output_and_an_honest_report(tmp_path):
     assert back.isValid() and len(back.Faces) == rep["faces"]
 
 
+def test_run_convert_json_is_byte_identical_across_runs_unless_timings_are_asked(tmp_path):
+    mesh = tmp_path / "torus.obj"
+    _write_torus_obj(mesh)
+    step = str(tmp_path / "t.step")
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    rep = run_convert(str(mesh), step, json_path=str(a))
+    run_convert(str(mesh), step, json_path=str(b))
+    assert a.read_bytes() == b.read_bytes()
+    assert "seconds" in rep and "seconds" not in json.loads(a.read_text())
+    run_convert(str(mesh), step, json_path=str(b), timings=True)
+    assert json.loads(b.read_text())["seconds"]["step"] > 0
+
+
 def test_run_convert_bad_mesh_raises_and_leaves_nothing(tmp_path):
     bad = tmp_path / "bad.obj"
     bad.write_text("this is not a mesh\n")

@@ -68,10 +68,12 @@ def test_reports_are_byte_identical_across_runs(tmp_path, torus_obj):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     assert run("decompose", str(torus_obj), "--json", str(a)).returncode == 0
     assert run("decompose", str(torus_obj), "--json", str(b)).returncode == 0
-    ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
-    for j in (ja, jb):
-        j["stats"].pop("seconds"), j["stats"].pop("seconds_total")
-    assert ja == jb
+    assert a.read_bytes() == b.read_bytes()
+    assert "seconds" not in json.loads(a.read_text())["stats"]
+    # --timings adds the wall-clock figures (and gives up byte identity)
+    assert run("decompose", str(torus_obj), "--json", str(b), "--timings").returncode == 0
+    stats = json.loads(b.read_text())["stats"]
+    assert set(stats["seconds"]) >= {"topology", "quality"} and stats["seconds_total"] > 0
 
 
 def _binary_stl(vertices, triangles, count=None):
@@ -229,3 +231,18 @@ def test_convert_refuses_a_mesh_too_big_for_memory(tmp_path, torus_obj):
     assert sorted(os.listdir(tmp_path)) == ["torus.obj"]
     ok = run_with_memory(free, "decompose", str(torus_obj))
     assert ok.returncode == 0, ok.stderr
+
+
+def test_an_unexpected_failure_is_one_line_not_a_traceback(monkeypatch, capsys, torus_obj):
+    from freecad.quadpatch import cli
+
+    def boom(args):
+        raise RuntimeError("OpenCASCADE wrote nothing for x.step")
+    monkeypatch.setattr(cli, "cmd_decompose", boom)
+    monkeypatch.delenv("QUADPATCH_DEBUG", raising=False)
+    assert cli.main(["decompose", str(torus_obj)]) == cli.EXIT_FAILED
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "OpenCASCADE wrote nothing" in err
+    monkeypatch.setenv("QUADPATCH_DEBUG", "1")
+    with pytest.raises(RuntimeError):
+        cli.main(["decompose", str(torus_obj)])

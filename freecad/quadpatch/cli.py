@@ -15,7 +15,7 @@ import sys
 import time
 
 from .atomic import write_text_atomic
-from .core.model import METHODS, MeshError, Params
+from .core.model import METHODS, MeshError, Params, without_timings
 
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
@@ -54,6 +54,9 @@ def _add_core_options(p):
                    help="improved method: dihedral angle down to which isolated (noise) folds are allowed "
                         "(default 2pi/3; set to phi-min to turn off)")
     p.add_argument("--no-periodic", action="store_true", help="never make closed (tube/torus) patches")
+    p.add_argument("--timings", action="store_true",
+                   help="put seconds per stage into the JSON report too (without it, the same input always "
+                        "gives a byte-identical report)")
 
 
 def _params(args) -> Params:
@@ -111,6 +114,8 @@ def cmd_decompose(args):
     report = dec.to_dict()
     report["source"] = os.path.abspath(args.mesh)
     if args.json:
+        if not args.timings:
+            report = without_timings(report)
         write_text_atomic(args.json, json.dumps(report, separators=(",", ":"), sort_keys=True))
     s = dec.stats
     print(f"{os.path.basename(args.mesh)}: {s['triangles']} triangles -> {s['patches']} patches "
@@ -127,7 +132,7 @@ def cmd_convert(args):
             _check_output_path(path, what)
     report = run_convert(args.mesh, args.output, iges_path=args.iges, json_path=args.json, png_path=args.png,
                          params=_params(args), degree=args.degree, keep_triangles=not args.no_triangles,
-                         progress=_progress)
+                         progress=_progress, timings=args.timings)
     print(summary_line(args.mesh, report))
     return 0
 
@@ -169,3 +174,9 @@ def main(argv=None):
     except OSError as exc:
         print(f"quadpatch: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as exc:  # a fault of ours or of OpenCASCADE: one line, details on request
+        if os.environ.get("QUADPATCH_DEBUG"):
+            raise
+        print(f"quadpatch: error: {type(exc).__name__}: {exc} (this is a bug or an OpenCASCADE failure; "
+              "QUADPATCH_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return EXIT_FAILED

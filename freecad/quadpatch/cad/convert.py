@@ -13,6 +13,7 @@ import time
 
 from ..atomic import write_text_atomic
 from ..core import MeshError, Params, decompose
+from ..core.model import without_timings
 from ..core import pipeline
 from .export import export_iges, export_step
 
@@ -30,8 +31,12 @@ def _json_safe(x):
 
 
 def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=None,
-                params=None, degree=3, keep_triangles=True, progress=None) -> dict:
+                params=None, degree=3, keep_triangles=True, progress=None, timings=False) -> dict:
     """Convert one mesh file; returns the JSON-safe report (also written to ``json_path``).
+
+    The JSON file leaves out the seconds per stage unless ``timings`` is true,
+    so that the same input gives a byte-identical file; the returned report
+    always has them.
 
     Raises MeshError (one sentence) for a bad mesh, bad parameters, a mesh
     too big for the available memory (checked before any work) or an output
@@ -120,7 +125,7 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
         report["seconds_total"] = round(seconds["total"], 3)
         report = _json_safe(report)
         if json_path:
-            text = json.dumps(report, indent=2, sort_keys=True) + "\n"
+            text = json.dumps(report if timings else without_timings(report), indent=2, sort_keys=True) + "\n"
             written.append(write_text_atomic(json_path, text, ".json"))
     except BaseException:
         for p in written:

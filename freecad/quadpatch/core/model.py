@@ -156,3 +156,20 @@ class Decomposition:
             "leftover_triangles": self.leftover_triangles.tolist(),
             "degenerate_triangles": self.degenerate_triangles.tolist(),
         }
+
+
+#: Report keys holding wall-clock figures: the only part of a report that differs between runs.
+TIMING_KEYS = ("seconds", "seconds_total")
+
+
+def without_timings(report: dict) -> dict:
+    """A copy of a JSON report (decomposition or conversion) without its wall-clock figures.
+
+    Why: users diff reports and keep them under version control; the same
+    input must give a byte-identical file unless timings are asked for.
+    """
+    out = {k: v for k, v in report.items() if k not in TIMING_KEYS}
+    for key in ("stats", "decomposition"):
+        if isinstance(out.get(key), dict):
+            out[key] = {k: v for k, v in out[key].items() if k not in TIMING_KEYS}
+    return out

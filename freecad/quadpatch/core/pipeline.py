@@ -51,13 +51,21 @@ def available_memory():
     return None
 
 
+def _size(nbytes):
+    if nbytes >= 2**30:
+        return f"{nbytes / 2**30:.1f} GiB"
+    if nbytes >= 2**20:
+        return f"{nbytes / 2**20:.0f} MB"
+    return f"{nbytes / 2**10:.0f} kB"
+
+
 def check_memory(ntri, bytes_per_triangle=BYTES_PER_TRIANGLE, what="decomposing it"):
     """Refuse up front a mesh that would exhaust the machine."""
     free = available_memory()
     need = ntri * bytes_per_triangle
     if free is not None and need > 0.8 * free:
-        raise MeshError(f"the mesh has {ntri:,} triangles; {what} needs about {need / 2**30:.1f} GiB of memory "
-                        f"but only {free / 2**30:.1f} GiB is available")
+        raise MeshError(f"the mesh has {ntri:,} triangles; {what} needs about {_size(need)} of memory "
+                        f"but only {_size(free)} is available")
 
 
 def decompose(vertices, triangles, params=None, progress: Progress = None, **overrides) -> Decomposition:
