@@ -201,7 +201,8 @@ def cad_table(cad, route):
     stages = stage_names(cad.values())
     table = Table("End to end: QuadPatch STEP vs FreeCAD's own route (Mesh -> makeShapeFromMesh(0.05) -> exportStep)",
                   ["mesh", "triangles"] + [f"QP {s} s" for s in stages] +
-                  ["QP total s", "QP faces", "of which triangles", "shells", "free edges", "mesh boundary edges",
+                  ["QP total s", "QP faces", "of which triangles", "shells", "free BRep edges", "free mesh edges",
+                   "mesh boundary edges",
                    "closed", "valid",
                    "max gap", "QP STEP MB", "QP peak MB",
                    "FC read s", "FC shape s", "FC export s", "FC total s", "FC faces", "FC STEP MB", "FC peak MB",
@@ -213,11 +214,12 @@ def cad_table(cad, route):
         f = route.get(name)
         cells = [name, q.get("triangles")]
         if "error" in q:
-            cells += ["–"] * len(stages) + [short(q["error"])] + ["–"] * 10
+            cells += ["–"] * len(stages) + [short(q["error"])] + ["–"] * 11
         else:
             cells += [seconds(q["stages"].get(s)) for s in stages]
             cells += [seconds(q["seconds"]), q.get("faces"), q.get("triangle_faces"), q.get("shells"),
-                      q.get("free_edges"), q.get("free_mesh_edges"), q.get("closed"), q.get("valid"),
+                      q.get("free_edges"), q.get("free_mesh_edges"), q.get("mesh_boundary_edges", "?"),
+                      q.get("closed"), q.get("valid"),
                       sci(q.get("max_gap")),
                       mb(q.get("step_bytes")), megabytes(q.get("peak_mb"))]
         if f is None:
@@ -319,12 +321,15 @@ def targets_table(results, cad, route):
             check("3", f"bunny STEP ≤ 1/10 of FreeCAD's ({source})",
                   f"{mb(q['step_bytes'])} MB vs {mb(ref['step_bytes'])} MB", q["step_bytes"] * 10 <= ref["step_bytes"])
         # The bunny is open (holes in its base): watertight means one valid shell, closed only if the mesh is.
-        mesh_closed = q.get("free_mesh_edges") == 0
-        check("3", "bunny: one valid shell, closed iff the mesh is closed",
+        boundary = q.get("mesh_boundary_edges")
+        mesh_closed = boundary == 0
+        check("3", "bunny: one valid shell, closed iff the mesh is closed, free edges = the mesh's boundary",
               f"shells={q.get('shells')}, valid={q.get('valid')}, closed={q.get('closed')}, "
-              f"free edges {q.get('free_edges')} (mesh boundary edges {q.get('free_mesh_edges')})",
-              None if q.get("valid") is None else
-              bool(q.get("valid")) and q.get("shells") == 1 and bool(q.get("closed")) == mesh_closed)
+              f"free mesh edges {q.get('free_mesh_edges')}, mesh boundary edges {boundary} "
+              f"(in {q.get('free_edges')} BRep edges)",
+              None if q.get("valid") is None or boundary is None else
+              bool(q.get("valid")) and q.get("shells") == 1 and bool(q.get("closed")) == mesh_closed
+              and q.get("free_mesh_edges") == boundary)
     failed = [name for name, q in cad.items() if "error" in q]
     if cad:
         check("3", "every mesh converted to STEP without an error", ", ".join(failed) or "no errors", not failed)

@@ -276,7 +276,22 @@ def run_cad(job, row):
                    peak_mb=peak_mb(),
                    report={k: v for k, v in report.items() if isinstance(v, (bool, int, float, str, type(None)))})
         row.update(cad_fields(report))
+        row["mesh_boundary_edges"] = mesh_boundary_edges(path)
         return row
+
+
+def mesh_boundary_edges(path):
+    """Edges of the input mesh used by exactly one triangle (points at equal positions joined), counted
+    independently of QuadPatch's report, to check that the shell's free edges are the mesh's boundary."""
+    import numpy as np
+    from freecad.quadpatch.meshio import read_mesh
+    v, t = read_mesh(path)
+    _, ident = np.unique(np.asarray(v), axis=0, return_inverse=True)
+    t = np.asarray(ident).ravel()[np.asarray(t)]
+    t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])]
+    e = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(e, axis=0, return_counts=True)
+    return int(np.count_nonzero(counts == 1))
 
 
 def cad_fields(report):

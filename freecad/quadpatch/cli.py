@@ -138,15 +138,26 @@ def cmd_convert(args):
 
 
 def summary_line(mesh, r):
+    """The report's headline numbers on one line (what the README's main command shows)."""
     def g(k, default="?"):
-        return r.get(k, default)
+        v = r.get(k, default)
+        return default if v is None else v
+
+    def num(k):
+        v = r.get(k)
+        return f"{v:.2g}" if isinstance(v, float) else "?"
     cov = g("coverage", None)
     cov = f"{100 * cov:.2f} %" if isinstance(cov, float) else "?"
-    return (f"{os.path.basename(mesh)}: {g('triangles')} triangles -> {g('patches')} patches, coverage {cov}; "
+    line = (f"{os.path.basename(mesh)}: {g('triangles')} triangles -> {g('patches')} patches, coverage {cov}; "
             f"{g('faces')} faces ({g('triangle_faces')} triangles), {g('shells')} shell(s), "
-            f"closed={g('closed')}, valid={g('valid')}, free edges {g('free_edges')}, "
-            f"max vertex distance {g('max_vertex_distance')}, max gap {g('max_gap')}; "
-            f"{g('seconds_total')} s")
+            f"closed={g('closed')}, valid={g('valid')}, free edges {g('free_edges')}; "
+            f"max vertex distance {num('max_vertex_distance')}, max gap {num('max_gap')} "
+            f"(bounding-box diagonal {num('bbox_diagonal')})")
+    if isinstance(r.get("volume_error"), float):
+        line += f"; volume within {100 * r['volume_error']:.2f} % of the mesh's"
+    if isinstance(r.get("step_bytes"), int):
+        line += f"; STEP {r['step_bytes'] / 1e6:.1f} MB"
+    return line + f"; {g('seconds_total')} s"
 
 
 def main(argv=None):

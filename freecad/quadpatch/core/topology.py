@@ -111,7 +111,12 @@ def build_topology(v, t) -> Topology:
     points = (pts - (lo + hi) / 2) / diag
 
     a, b, c = points[tri[:, 0]], points[tri[:, 1]], points[tri[:, 2]]
-    area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    u, w = b - a, c - a
+    # the cross product by components: np.cross is several times slower on (M, 3) arrays
+    cx = u[:, 1] * w[:, 2] - u[:, 2] * w[:, 1]
+    cy = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
+    cz = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+    area2 = np.sqrt(cx * cx + cy * cy + cz * cz)
     longest2 = np.maximum.reduce([((b - a) ** 2).sum(1), ((c - b) ** 2).sum(1), ((a - c) ** 2).sum(1)])
     valid = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])
     valid &= area2 > DEGENERATE_RELATIVE_AREA * longest2
