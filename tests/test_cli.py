@@ -84,7 +84,7 @@ def _binary_stl(vertices, triangles, count=None):
 
 
 def _ascii_stl(vertices, triangles):
-    facets = "".join("facet normal 0 0 0\n outer loop\n" + "".join(" vertex %r %r %r\n" % tuple(vertices[i]) for i in tri)
+    facets = "".join("facet normal 0 0 0\n outer loop\n" + "".join(" vertex %r %r %r\n" % tuple(vertices[i].tolist()) for i in tri)
                      + " endloop\nendfacet\n" for tri in triangles)
     return ("solid t\n" + facets + "endsolid t\n").encode()
 
@@ -246,3 +246,35 @@ def test_an_unexpected_failure_is_one_line_not_a_traceback(monkeypatch, capsys, 
     monkeypatch.setenv("QUADPATCH_DEBUG", "1")
     with pytest.raises(RuntimeError):
         cli.main(["decompose", str(torus_obj)])
+
+
+def _write_binary_stl_fast(path, vertices, triangles):
+    rec = np.zeros(len(triangles), dtype=[("n", "<f4", 3), ("p", "<f4", (3, 3)), ("a", "<u2")])
+    rec["p"] = vertices[triangles].astype(np.float32)
+    with open(path, "wb") as f:
+        f.write(b"quadpatch 5M test".ljust(80, b" ") + struct.pack("<I", len(triangles)))
+        rec.tofile(f)
+
+
+@needs_freecad
+def test_five_million_triangles_decompose_or_are_refused_up_front(tmp_path):
+    """Issue 6: the 5,000,000-triangle file through the real CLI: a summary, or one line saying memory is short.
+
+    Takes about two minutes and up to ~6 GB where the machine has room (24 GiB here)."""
+    v, t = meshgen.big_grid(5_000_000)
+    path = tmp_path / "five-million.stl"
+    _write_binary_stl_fast(path, v, t)
+    del v, t
+    before = path.stat().st_mtime_ns, path.stat().st_size
+    env = dict(os.environ)
+    env["PYTHONPATH"] = ROOT
+    res = subprocess.run([sys.executable, "-m", "freecad.quadpatch", "decompose", str(path)], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=900)
+    assert "Traceback" not in res.stderr
+    if res.returncode == 2:
+        errors = [ln for ln in res.stderr.splitlines() if ln.startswith("quadpatch: error")]
+        assert len(errors) == 1 and "memory" in errors[0], res.stderr
+    else:
+        assert res.returncode == 0, res.stderr
+        assert "5000000 triangles" in res.stdout and "coverage 100.00 %" in res.stdout, res.stdout
+    assert (path.stat().st_mtime_ns, path.stat().st_size) == before, "the input file was touched"

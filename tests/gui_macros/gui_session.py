@@ -27,9 +27,10 @@ def note(step, **values):
 
 
 def faces_and_colours(obj):
+    from freecad.quadpatch.gui import colours
     vobj = obj.ViewObject
     return {"faces": len(obj.Shape.Faces), "face_patch": list(obj.FacePatch),
-            "colours": [list(c) for c in vobj.DiffuseColor], "status": obj.Status}
+            "colours": [list(c) for c in colours.shown_colours(vobj)], "status": obj.Status}
 
 
 DIALOGS = []   # every message box shown during the session, in order
@@ -46,7 +47,7 @@ def close_message_boxes():
 
 def press(name):
     """Click a button of the open task dialog, as a user would."""
-    which = getattr(QtGui.QDialogButtonBox, name)
+    which = getattr(QtGui.QDialogButtonBox.StandardButton, name)
     for box in FreeCADGui.getMainWindow().findChildren(QtGui.QDialogButtonBox):
         button = box.button(which)
         if button is not None and button.isVisible():

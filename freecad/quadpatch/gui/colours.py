@@ -1,14 +1,24 @@
-"""Face colours like the paper's figures: each patch its own blue, leftover triangles green."""
+"""Face colours like the paper's figures: each patch its own blue, leftover triangles green.
+
+How a per-face colour reaches the 3D view differs between FreeCAD versions:
+
+* 0.20 and 0.21: ``ViewObject.DiffuseColor``, one (r, g, b, t) per face,
+  whose 4th component is the face's *transparency* (0 = opaque).
+* 1.0 and later: ``ViewObject.ShapeAppearance``, one ``App.Material`` per
+  face.  ``DiffuseColor`` survives only as a compatibility attribute whose
+  4th component is a transparency in 1.0.0 but an alpha (1 = opaque) from
+  1.0.1/1.1 on, so no single value is opaque on every 1.x release; the
+  materials are written instead, with an explicit ``Transparency`` of 0.
+
+:func:`apply_face_colours` picks the way by feature test, not by version.
+"""
 import colorsys
 
 import FreeCAD
 
 TRIANGLE_GREEN = (0.30, 0.75, 0.30)
 _GOLDEN = 0.6180339887498949
-
-# The 4th component of a face colour is a transparency up to 0.21 and an
-# alpha from 0.22 (1.0) on; either way the faces must be opaque.
-_OPAQUE = 1.0 if tuple(int(x) for x in FreeCAD.Version()[:2]) >= (0, 22) else 0.0
+_OPAQUE = 0.0      # a transparency, as DiffuseColor holds it up to 0.21
 
 
 def patch_colour(index):
@@ -20,6 +30,37 @@ def patch_colour(index):
     return colorsys.hsv_to_rgb(hue, saturation, value)
 
 
+def face_rgb(face_patch):
+    """(r, g, b) for faces whose patch indices are ``face_patch`` (-1 = leftover triangle)."""
+    return [tuple(TRIANGLE_GREEN if k < 0 else patch_colour(k)) for k in face_patch]
+
+
 def face_colours(face_patch):
-    """DiffuseColor list for faces whose patch indices are ``face_patch`` (-1 = leftover triangle)."""
-    return [(*(TRIANGLE_GREEN if k < 0 else patch_colour(k)), _OPAQUE) for k in face_patch]
+    """(r, g, b, transparency) per face: the 0.20/0.21 DiffuseColor list, all faces opaque."""
+    return [(*rgb, _OPAQUE) for rgb in face_rgb(face_patch)]
+
+
+def _uses_appearance(vobj):
+    return hasattr(vobj, "ShapeAppearance")
+
+
+def apply_face_colours(vobj, face_patch):
+    """Colour ``vobj``'s faces by patch, opaque, on FreeCAD 0.20 to 1.x."""
+    if not _uses_appearance(vobj):
+        vobj.DiffuseColor = face_colours(face_patch)
+        return
+    # Keep the object's own lighting (ambient, specular, emissive, shininess);
+    # only the diffuse colour differs from face to face.
+    current = list(vobj.ShapeAppearance)
+    base = current[0] if current else None
+    keep = {name: getattr(base, name) for name in ("AmbientColor", "SpecularColor", "EmissiveColor", "Shininess")
+            if base is not None and hasattr(base, name)}
+    vobj.ShapeAppearance = [FreeCAD.Material(DiffuseColor=rgb, Transparency=0.0, **keep)
+                            for rgb in face_rgb(face_patch)]
+
+
+def shown_colours(vobj):
+    """The faces' colours as the view object holds them, as (r, g, b, transparency) on every version."""
+    if not _uses_appearance(vobj):
+        return [tuple(c) for c in vobj.DiffuseColor]
+    return [(*tuple(m.DiffuseColor)[:3], float(m.Transparency)) for m in vobj.ShapeAppearance]

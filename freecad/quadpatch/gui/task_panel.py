@@ -26,7 +26,7 @@ RANGES = {
 def _buttons(*names):
     value = 0
     for name in names:
-        flag = getattr(QtGui.QDialogButtonBox, name)
+        flag = getattr(QtGui.QDialogButtonBox.StandardButton, name)   # scoped: PySide2 and PySide6 alike
         value |= int(getattr(flag, "value", flag))   # PySide6 enums carry .value
     return value
 
@@ -49,7 +49,7 @@ class QuadPatchTaskPanel:
             self.widgets[name] = widget
             layout.addRow(tr("QuadPatch", name), widget)
         self.results = QtGui.QLabel()
-        self.results.setTextInteractionFlags(QtCore.Qt.TextSelectableByMouse)
+        self.results.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
         layout.addRow(self.results)
         self.show_parameters(self.saved)
         self.show_results()

@@ -4,7 +4,7 @@ import FreeCADGui
 from PySide import QtCore
 
 from . import icon
-from .colours import face_colours
+from .colours import apply_face_colours
 
 
 class ViewProviderQuadPatch:
@@ -28,7 +28,7 @@ class ViewProviderQuadPatch:
         faces = len(obj.Shape.Faces) if not obj.Shape.isNull() else 0
         if vobj is None or len(obj.FacePatch) != faces or faces == 0:
             return
-        vobj.DiffuseColor = face_colours(obj.FacePatch)
+        apply_face_colours(vobj, obj.FacePatch)
 
     def claimChildren(self):
         source = getattr(self, "Object", None) and self.Object.Source
