@@ -278,3 +278,44 @@ def test_five_million_triangles_decompose_or_are_refused_up_front(tmp_path):
         assert res.returncode == 0, res.stderr
         assert "5000000 triangles" in res.stdout and "coverage 100.00 %" in res.stdout, res.stdout
     assert (path.stat().st_mtime_ns, path.stat().st_size) == before, "the input file was touched"
+
+
+HOSTILE_DATA = os.path.join(ROOT, "tests", "data", "hostile")
+HOSTILE_EXPECTED = {          # file -> words of the one error line, or a check of the converted report
+    "bow-tie.obj": lambda r: r["triangle_faces"] == 4 and r["shells"] == 2,
+    "three-triangles-on-one-edge.obj": lambda r: r["triangle_faces"] == 4 and r["nonmanifold_edges"] >= 1,
+    "flipped-orientation.obj": lambda r: r["patches"] == 1 and r["coverage"] == 1.0,
+    "degenerate-and-duplicates.obj": "all 4 triangles of the mesh are degenerate",
+    "truncated.obj": "no triangles could be read",
+    "truncated.ply": "no triangles could be read",
+    "truncated-binary.stl": "not a complete binary STL",
+    "unfinished-ascii.stl": "truncated",
+    "not-a-mesh.stl": "too short to be an STL file",
+}
+
+
+def test_every_hostile_data_file_has_an_expectation():
+    on_disk = {f for f in os.listdir(HOSTILE_DATA) if f != "README.md"}
+    assert on_disk == set(HOSTILE_EXPECTED)
+
+
+@needs_freecad
+@pytest.mark.parametrize("name", sorted(HOSTILE_EXPECTED))
+def test_hostile_data_files(tmp_path, name):
+    src = os.path.join(HOSTILE_DATA, name)
+    before = open(src, "rb").read()
+    step, report = tmp_path / "out.step", tmp_path / "out.json"
+    res = run("convert", src, "-o", str(step), "--json", str(report))
+    assert "Traceback" not in res.stderr
+    expected = HOSTILE_EXPECTED[name]
+    if isinstance(expected, str):
+        assert res.returncode == 2, res.stdout + res.stderr
+        lines = [ln for ln in res.stderr.splitlines() if ln.startswith("quadpatch: error")]
+        assert len(lines) == 1 and expected in lines[0] and name in lines[0], res.stderr
+        assert os.listdir(tmp_path) == []
+    else:
+        assert res.returncode == 0, res.stderr
+        r = json.loads(report.read_text())
+        assert r["valid"] is True and r["faces"] >= 1 and expected(r), r
+        assert step.stat().st_size > 0
+    assert open(src, "rb").read() == before, "the input file was modified"

@@ -67,13 +67,16 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
     seconds["read"] = time.perf_counter() - t0
     tell("read", 1.0)
 
-    t0 = time.perf_counter()
-    dec = decompose(vertices, triangles, params=params,
-                    progress=(lambda s, f: tell("decompose " + s, f)) if progress else None)
-    seconds["decompose"] = time.perf_counter() - t0
+    try:
+        t0 = time.perf_counter()
+        dec = decompose(vertices, triangles, params=params,
+                        progress=(lambda s, f: tell("decompose " + s, f)) if progress else None)
+        seconds["decompose"] = time.perf_counter() - t0
 
-    result = build_shape(dec, degree=degree, keep_triangles=keep_triangles,
-                         progress=(lambda s, f: tell("build " + s, f)) if progress else None)
+        result = build_shape(dec, degree=degree, keep_triangles=keep_triangles,
+                             progress=(lambda s, f: tell("build " + s, f)) if progress else None)
+    except MeshError as exc:   # say which file, as the reader's messages do
+        raise MeshError(f"{os.fspath(mesh_path)}: {exc}") from None
     for k, v in result.report["seconds"].items():
         seconds["build_" + k] = v
 

@@ -128,6 +128,11 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     n_p = len(patches)
     n_faces = n_p + len(tri_faces)
     if n_faces == 0:
+        if len(skipped) and len(skipped) == len(T):
+            raise MeshError(f"all {len(T)} triangles of the mesh are degenerate (a repeated corner or no area), "
+                            "so there is no surface to build")
+        if not keep_triangles and len(leftover):
+            raise MeshError("no triangle pair forms a patch, and leftover triangles were left out: nothing to build")
         raise MeshError("the decomposition has no patches and no leftover triangles to build faces from")
 
     # ---- face sides -----------------------------------------------------
