@@ -174,3 +174,24 @@ def test_coarse_closed_mesh_keeps_its_volume_by_shorter_handles():
     assert 0.0 < fitted.report["handle_scale"] < 1.0
     assert fitted.report["valid"] and fitted.report["closed"]
     assert fitted.report["max_vertex_distance"] <= 1e-12
+
+
+@pytest.mark.parametrize("scale, offset", [(1e-9, 0.0), (1e-6, 0.0), (1e6, 0.0), (1e9, 0.0), (1.0, 1e9)],
+                         ids=["1e-9", "1e-6", "1e6", "1e9", "far-from-origin"])
+def test_the_same_part_is_a_valid_solid_at_any_scale(scale, offset):
+    """Issue 6: tolerances follow the mesh's size (fandisk: patches, T-junctions and leftover triangles)."""
+    import os
+    import meshgen
+    from freecad.quadpatch.core import decompose
+    v, t = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
+    ref = decompose(v, t)
+    dec = decompose(v * scale + offset, t)
+    assert [p.grid.tolist() for p in dec.patches] == [p.grid.tolist() for p in ref.patches]
+    res = build_shape(dec)
+    r = res.report
+    assert r["valid"] is True and r["closed"] is True and r["solids"] == 1 and r["free_edges"] == 0
+    assert r["faces"] == len(ref.patches) + len(ref.leftover_triangles)
+    # far from the origin doubles themselves are only good to ~1e-16 of the coordinates
+    tol = max(1e-9 * _diag(dec), 1e-15 * float(np.abs(dec.vertices).max()))
+    assert r["max_vertex_distance"] <= tol and r["max_gap"] <= tol
+    assert r["volume_error"] < 0.005

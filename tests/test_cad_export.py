@@ -186,3 +186,15 @@ def test_outputs_get_the_usual_file_mode(tmp_path):
     for p in out.values():
         assert os.stat(p).st_mode & 0o777 == 0o640, p     # 0666 & ~umask, not mkstemp's 0600
     assert sorted(os.listdir(tmp_path)) == sorted(["torus.obj"] + [os.path.basename(p) for p in out.values()])
+
+
+def test_a_part_too_small_for_step_converts_with_a_warning(tmp_path):
+    """A valid shape at any scale, but STEP readers work to about 1e-7: the report (and the CLI) says so."""
+    import meshgen
+    v, t = meshgen.torus(8, 10, seed=4)
+    tiny, normal = tmp_path / "tiny.obj", tmp_path / "normal.obj"
+    meshgen.write_obj(str(tiny), v * 1e-7, t)
+    meshgen.write_obj(str(normal), v, t)
+    rep = run_convert(str(tiny), str(tmp_path / "tiny.step"))
+    assert rep["valid"] is True and len(rep["warnings"]) == 1 and "scale the mesh up" in rep["warnings"][0]
+    assert run_convert(str(normal), str(tmp_path / "normal.step"))["warnings"] == []

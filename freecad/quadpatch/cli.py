@@ -133,6 +133,8 @@ def cmd_convert(args):
     report = run_convert(args.mesh, args.output, iges_path=args.iges, json_path=args.json, png_path=args.png,
                          params=_params(args), degree=args.degree, keep_triangles=not args.no_triangles,
                          progress=_progress, timings=args.timings)
+    for w in report.get("warnings", []):
+        print(f"quadpatch: warning: {w}", file=sys.stderr)
     print(summary_line(args.mesh, report))
     return 0
 

@@ -34,7 +34,8 @@ def _knots(knots, mults) -> str:
 class BrepText:
     """Accumulates geometry and topology; :meth:`text` returns the file content."""
 
-    def __init__(self):
+    def __init__(self, tol: float = TOL):
+        self.tol = float(tol)
         self.curves3d: List[str] = []
         self.curves2d: List[str] = []
         self.surfaces: List[str] = []
@@ -125,7 +126,7 @@ class BrepText:
         out.extend(self.surfaces)
         out.append("Triangulations 0\n\n")
         out.append(f"TShapes {total}\n")
-        t = f"{TOL!r}"
+        t = f"{self.tol!r}"
         for xyz in self.shapes["Ve"]:
             out.append(f"Ve\n{t}\n{xyz}\n0 0\n\n0101101\n*\n")
         for curve, first, last, v0, v1, pcs, seams in self.shapes["Ed"]:

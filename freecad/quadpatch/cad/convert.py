@@ -18,6 +18,12 @@ from ..core import pipeline
 from .export import export_iges, export_step
 
 
+#: Below this bounding-box diagonal (in the file's units) a STEP file no longer
+#: reads back as one valid shape (measured: fandisk valid at 7.6e-5, not at 7.6e-6),
+#: so the report warns.  The shape itself stays valid at any scale.
+STEP_SMALLEST_DIAGONAL = 1e-4
+
+
 def _json_safe(x):
     if isinstance(x, dict):
         return {str(k): _json_safe(v) for k, v in x.items()}
@@ -79,6 +85,12 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
         raise MeshError(f"{os.fspath(mesh_path)}: {exc}") from None
     for k, v in result.report["seconds"].items():
         seconds["build_" + k] = v
+    warnings = []
+    diag = result.report.get("bbox_diagonal") or 0.0
+    if 0.0 < diag < STEP_SMALLEST_DIAGONAL:
+        warnings.append(f"the part is only {diag:.3g} units across (STEP takes them as millimetres); STEP readers "
+                        "work to about 1e-7, so the file may not read back as one valid shape: scale the mesh up "
+                        "before converting")
 
     written = []
     try:
@@ -117,6 +129,7 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
             "keep_triangles": bool(keep_triangles),
             "step": os.path.abspath(os.fspath(step_path)),
             "step_bytes": os.path.getsize(step_path),
+            "warnings": warnings,
         })
         if iges_path:
             report["iges"] = os.path.abspath(os.fspath(iges_path))

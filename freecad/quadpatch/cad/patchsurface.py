@@ -180,12 +180,13 @@ def _bernstein_d(p, s):
     return b, d
 
 
-def net_flux_volume(net: SurfaceNet, order: int = 6) -> float:
+def net_flux_volume(net: SurfaceNet, order: int = 6, origin=None) -> float:
     """(1/3) * integral of x . (S_u x S_v) over the surface: its share of an enclosed volume.
 
     Gauss-Legendre per Bezier cell, exact up to the quadrature order; used to
     check OpenCASCADE's own volume and to report one that does not depend on
-    its integration settings.
+    its integration settings.  ``origin``: the point volumes are measured
+    from (a closed surface's total does not depend on it, but its rounding does).
     """
     p = net.degree
     P = bezier_poles(net)
@@ -202,6 +203,8 @@ def net_flux_volume(net: SurfaceNet, order: int = 6) -> float:
     iv = (np.arange(n)[:, None] * p + np.arange(p + 1)[None, :])
     C = P[iu[:, None, :, None], iv[None, :, None, :]]
     S = np.einsum("aq,br,mnabk->mnqrk", B, B, C)
+    if origin is not None:
+        S = S - np.asarray(origin, dtype=np.float64)
     Su = np.einsum("aq,br,mnabk->mnqrk", D, B, C)
     Sv = np.einsum("aq,br,mnabk->mnqrk", B, D, C)
     f = np.einsum("mnqrk,mnqrk->mnqr", S, np.cross(Su, Sv))

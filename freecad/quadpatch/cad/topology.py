@@ -20,7 +20,7 @@ from typing import Dict, List
 import numpy as np
 
 from ..core.model import Decomposition, MeshError
-from .breptext import BrepText
+from .breptext import TOL, BrepText
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_net
 
@@ -64,6 +64,26 @@ class _UnionFind:
             self.parent[max(ra, rb)] = min(ra, rb)
 
 
+#: Parts whose bounding-box diagonal is below this put their leftover triangles on
+#: unit-parametrised flat B-splines instead of planes (see assemble).
+TINY_PART = 1e-3
+
+
+def brep_tolerance(V, diag):
+    """Vertex/edge/face tolerance for the shape, following the mesh's size.
+
+    OpenCASCADE's default (Precision::Confusion, 1e-7) is absolute.  On a part
+    smaller than about a centimetre in metres (diagonal < 0.01) it would let
+    distinct vertices coincide, which breaks the shell orientation checks; far
+    from the origin or on a huge part, double rounding of the coordinates
+    alone exceeds it.  So it shrinks with small parts and grows with large
+    coordinates, and the same object is valid at 1e-9 as at 1e9.
+    """
+    extent = float(np.abs(V).max()) if len(V) else 0.0
+    small = TOL * min(1.0, diag / 0.01) if diag > 0 else TOL
+    return max(small, 1e-13 * extent)
+
+
 def _check(dec: Decomposition, degree: int):
     if degree not in (1, 3):
         raise MeshError(f"degree must be 1 or 3, got {degree!r}")
@@ -105,6 +125,10 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     T = np.ascontiguousarray(dec.triangles, dtype=np.int64)
     nv = len(V)
     diag = float(np.linalg.norm(V.max(0) - V.min(0))) if nv else 0.0
+    # volumes are summed about the part's centre: about the origin, a part far
+    # from it would lose all its digits to cancellation
+    centre = (V.max(0) + V.min(0)) / 2 if nv else np.zeros(3)
+    Vc = V - centre
     leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
     edges = build_mesh_edges(V, T, straight_triangles=leftover, degree=degree,
                              grids=[(p.grid, p.periodic) for p in dec.patches], handle_scale=handle_scale)
@@ -221,10 +245,10 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             nrm = fn[tris.reshape(m, n, 2)]
             agree = np.einsum("ijk,ijtk->ijt", cell_n, nrm)
             face_fwd[f] = float(agree.sum()) >= 0.0
-            tv = _signed_volumes(V, T[tris]).reshape(m, n, 2)
+            tv = _signed_volumes(Vc, T[tris]).reshape(m, n, 2)
             face_tri_volume[f] = float((np.where(agree >= 0, 1.0, -1.0) * tv).sum())
     if len(tri_faces):
-        face_tri_volume[n_p:] = _signed_volumes(V, T[tri_faces])
+        face_tri_volume[n_p:] = _signed_volumes(Vc, T[tri_faces])
 
     # ---- orientation propagated across shared edges ------------------------
     # The triangles' orientation is only a first guess: each face is turned so
@@ -283,7 +307,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             comp_closed[comp_of_root[roots[uses[0][0]]]] = False
 
     # ---- write the BRep text ------------------------------------------
-    bt = BrepText()
+    bt = BrepText(tol=brep_tolerance(V, diag))
     surf_of_face = [0] * n_faces
     for f, net in enumerate(nets):
         surf_of_face[f] = bt.bspline_surface(net)
@@ -296,9 +320,23 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         N = np.cross(b - a, c - a)
         N /= np.linalg.norm(N, axis=1)[:, None]
         Y = np.cross(N, X)
-        for k in range(len(tri_faces)):
-            surf_of_face[n_p + k] = bt.plane(a[k], N[k], X[k], Y[k])
-        tri_X, tri_Y = X, Y
+        if diag < TINY_PART:
+            # A plane is parametrised in model units, so on a tiny part its
+            # triangles are ~1e-9 across in (u, v) and OpenCASCADE's 2D checks
+            # (absolute, Precision::PConfusion) misjudge their wires.  There each
+            # triangle lies on the flat degree-1 B-spline a + u (b - a) + v (c - a),
+            # whose (u, v) triangle is (0,0) (1,0) (0,1) at any scale.
+            for k in range(len(tri_faces)):
+                P = np.array([[a[k], c[k]], [b[k], b[k] + c[k] - a[k]]])
+                surf_of_face[n_p + k] = bt.bspline_surface(SurfaceNet(
+                    degree=1, poles=P, umults=[2, 2], vmults=[2, 2], uknots=[0.0, 1.0], vknots=[0.0, 1.0],
+                    uperiodic=False, vperiodic=False))
+            M = np.stack([b - a, c - a], axis=2)                       # (K, 3, 2)
+            tri_X, tri_Y = np.linalg.pinv(M)[:, 0, :], np.linalg.pinv(M)[:, 1, :]
+        else:
+            for k in range(len(tri_faces)):
+                surf_of_face[n_p + k] = bt.plane(a[k], N[k], X[k], Y[k])
+            tri_X, tri_Y = X, Y
 
     vert_handle: Dict[int, tuple] = {}
 
@@ -393,11 +431,11 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             for f in faces:
                 sign = 1.0 if face_fwd[f] else -1.0
                 if f < n_p:
-                    enclosed += sign * net_flux_volume(nets[f])
+                    enclosed += sign * net_flux_volume(nets[f], origin=centre)
                 else:
                     t = tri_faces[f - n_p]
                     sign = 1.0 if face_fwd[f] else -1.0
-                    enclosed += sign * _signed_volume(V, T[t][None, :])
+                    enclosed += sign * _signed_volume(Vc, T[t][None, :])
             flip = enclosed < 0
             total_volume += abs(enclosed)
         sh = bt.shell([(face_handle[f], bool(face_fwd[f]) != flip) for f in faces], comp_closed[ci])
