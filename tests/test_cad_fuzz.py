@@ -62,11 +62,12 @@ def test_fuzz_open_sheets_build_valid_shells(m, n, seed, noise, drop, method):
 
 @FUZZ
 @given(m=st.integers(3, 9), n=st.integers(3, 9), seed=st.integers(0, 10_000), noise=st.floats(0, 0.05),
-       kind=st.sampled_from(["torus", "sphere"]), method=st.sampled_from(["paper", "improved"]))
-def test_fuzz_closed_meshes_build_valid_solids(m, n, seed, noise, kind, method):
+       kind=st.sampled_from(["torus", "sphere"]), method=st.sampled_from(["paper", "improved"]),
+       exponent=st.sampled_from([-9, -6, -3, 0, 0, 0, 3, 6, 9]))
+def test_fuzz_closed_meshes_build_valid_solids(m, n, seed, noise, kind, method, exponent):
     gen = meshgen.torus if kind == "torus" else meshgen.sphere_uv
     v, t = gen(m, n, seed=seed)
-    v = meshgen.perturb(v, noise, seed=seed)
+    v = meshgen.perturb(v, noise, seed=seed) * 10.0 ** exponent   # any scale (issue 6)
     v, t = meshgen.shuffle(v, t, seed=seed)
     dec, res = _build(v, t, method=method)
     _check(dec, res, closed_input=True)
