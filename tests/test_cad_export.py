@@ -165,6 +165,23 @@ def test_run_convert_refuses_a_mesh_too_big_for_memory_before_any_work(tmp_path,
     assert sorted(os.listdir(tmp_path)) == ["torus.obj"]
 
 
+def test_run_convert_checks_memory_once_before_the_work(tmp_path, monkeypatch):
+    """Checked again after decomposing, the decomposition's own memory would count against the mesh."""
+    from freecad.quadpatch.cad.build import CAD_BYTES_PER_TRIANGLE
+    from freecad.quadpatch.core import pipeline
+    mesh = tmp_path / "torus.obj"
+    _write_torus_obj(mesh)
+    ntri = len(meshgen.read_obj(str(mesh))[1])
+    calls = []
+
+    def free():   # plenty at the start, then (the decomposition holding memory) too little for another CAD check
+        calls.append(1)
+        return int(ntri * CAD_BYTES_PER_TRIANGLE / 0.8) + 1 if len(calls) == 1 else int(ntri * 2400 / 0.8)
+    monkeypatch.setattr(pipeline, "available_memory", free)
+    rep = run_convert(str(mesh), str(tmp_path / "t.step"))
+    assert rep["valid"] is True and len(calls) == 2   # the CAD check, then the core's own
+
+
 def test_build_shape_checks_memory_too(monkeypatch):
     dec = H.sheet()
     _refuse_memory(monkeypatch, 1000)

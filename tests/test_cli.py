@@ -77,10 +77,11 @@ def test_reports_are_byte_identical_across_runs(tmp_path, torus_obj):
 
 
 def _binary_stl(vertices, triangles, count=None):
+    """Binary STL bytes (zero normals); ``count`` overrides the header's triangle count."""
+    rec = np.zeros(len(triangles), dtype=[("n", "<f4", 3), ("p", "<f4", (3, 3)), ("a", "<u2")])
+    rec["p"] = np.asarray(vertices)[np.asarray(triangles)]
     head = b"solid but really binary".ljust(80, b" ") + struct.pack("<I", len(triangles) if count is None else count)
-    body = b"".join(struct.pack("<12fH", 0, 0, 0, *vertices[a], *vertices[b], *vertices[c], 0)
-                    for a, b, c in triangles)
-    return head + body
+    return head + rec.tobytes()
 
 
 def _ascii_stl(vertices, triangles):
@@ -248,14 +249,6 @@ def test_an_unexpected_failure_is_one_line_not_a_traceback(monkeypatch, capsys, 
         cli.main(["decompose", str(torus_obj)])
 
 
-def _write_binary_stl_fast(path, vertices, triangles):
-    rec = np.zeros(len(triangles), dtype=[("n", "<f4", 3), ("p", "<f4", (3, 3)), ("a", "<u2")])
-    rec["p"] = vertices[triangles].astype(np.float32)
-    with open(path, "wb") as f:
-        f.write(b"quadpatch 5M test".ljust(80, b" ") + struct.pack("<I", len(triangles)))
-        rec.tofile(f)
-
-
 @needs_freecad
 def test_five_million_triangles_decompose_or_are_refused_up_front(tmp_path):
     """Issue 6: the 5,000,000-triangle file through the real CLI: a summary, or one line saying memory is short.
@@ -263,7 +256,7 @@ def test_five_million_triangles_decompose_or_are_refused_up_front(tmp_path):
     Takes about two minutes and up to ~6 GB where the machine has room (24 GiB here)."""
     v, t = meshgen.big_grid(5_000_000)
     path = tmp_path / "five-million.stl"
-    _write_binary_stl_fast(path, v, t)
+    path.write_bytes(_binary_stl(v, t))
     del v, t
     before = path.stat().st_mtime_ns, path.stat().st_size
     env = dict(os.environ)

@@ -134,13 +134,16 @@ def _volume_error(asm: Assembly):
 
 def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 progress: Optional[Callable[[str, float], None]] = None,
-                check: bool = True, fit_volume: bool = True) -> BuildResult:
+                check: bool = True, fit_volume: bool = True, memory_guard: bool = True) -> BuildResult:
     """One face per patch (and per leftover triangle), joined on shared edges.
 
     Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
     than one component gives a ``Part.Compound``.  Raises MeshError for bad
     input (degree other than 1 or 3, malformed patches, nothing to build)
-    and for a mesh too big for the available memory (CAD_BYTES_PER_TRIANGLE).
+    and for a mesh too big for the available memory (CAD_BYTES_PER_TRIANGLE;
+    ``memory_guard=False`` for a caller that checked before decomposing, as
+    run_convert does: checked again here, the decomposition's own memory would
+    count against the mesh).
     ``fit_volume`` (default) shortens the tangent handles of a coarse closed
     mesh until the solid's volume is within 0.4 % of the mesh's.
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
@@ -167,8 +170,9 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
 
     if not isinstance(decomposition, Decomposition):
         raise MeshError("build_shape needs a Decomposition from freecad.quadpatch.core.decompose")
-    pipeline.check_memory(len(decomposition.triangles), bytes_per_triangle=CAD_BYTES_PER_TRIANGLE,
-                          what="converting it to CAD surfaces")
+    if memory_guard:
+        pipeline.check_memory(len(decomposition.triangles), bytes_per_triangle=CAD_BYTES_PER_TRIANGLE,
+                              what="converting it to CAD surfaces")
     seconds = {}
     t0 = time.perf_counter()
     tell("geometry", 0.0)

@@ -12,9 +12,8 @@ import os
 import time
 
 from ..atomic import write_text_atomic
-from ..core import MeshError, Params, decompose
+from ..core import MeshError, Params, decompose, pipeline
 from ..core.model import without_timings
-from ..core import pipeline
 from .export import export_iges, export_step
 
 
@@ -79,7 +78,7 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
                         progress=(lambda s, f: tell("decompose " + s, f)) if progress else None)
         seconds["decompose"] = time.perf_counter() - t0
 
-        result = build_shape(dec, degree=degree, keep_triangles=keep_triangles,
+        result = build_shape(dec, degree=degree, keep_triangles=keep_triangles, memory_guard=False,
                              progress=(lambda s, f: tell("build " + s, f)) if progress else None)
     except MeshError as exc:   # say which file, as the reader's messages do
         raise MeshError(f"{os.fspath(mesh_path)}: {exc}") from None

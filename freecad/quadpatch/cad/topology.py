@@ -69,19 +69,16 @@ class _UnionFind:
 TINY_PART = 1e-3
 
 
-def brep_tolerance(V, diag):
-    """Vertex/edge/face tolerance for the shape, following the mesh's size.
+def brep_tolerance(V):
+    """Vertex/edge/face tolerance: OpenCASCADE's default, or more far from the origin.
 
-    OpenCASCADE's default (Precision::Confusion, 1e-7) is absolute.  On a part
-    smaller than about a centimetre in metres (diagonal < 0.01) it would let
-    distinct vertices coincide, which breaks the shell orientation checks; far
-    from the origin or on a huge part, double rounding of the coordinates
-    alone exceeds it.  So it shrinks with small parts and grows with large
-    coordinates, and the same object is valid at 1e-9 as at 1e9.
+    Precision::Confusion (1e-7) is absolute; at coordinates of 1e9 double
+    rounding alone exceeds it and the shape comes out invalid (measured on
+    fandisk and a torus), so it grows to 1e-13 of the largest coordinate.
+    Small parts need nothing here (what they need is in assemble, TINY_PART).
     """
     extent = float(np.abs(V).max()) if len(V) else 0.0
-    small = TOL * min(1.0, diag / 0.01) if diag > 0 else TOL
-    return max(small, 1e-13 * extent)
+    return max(TOL, 1e-13 * extent)
 
 
 def _check(dec: Decomposition, degree: int):
@@ -307,7 +304,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             comp_closed[comp_of_root[roots[uses[0][0]]]] = False
 
     # ---- write the BRep text ------------------------------------------
-    bt = BrepText(tol=brep_tolerance(V, diag))
+    bt = BrepText(tol=brep_tolerance(V))
     surf_of_face = [0] * n_faces
     for f, net in enumerate(nets):
         surf_of_face[f] = bt.bspline_surface(net)
@@ -331,8 +328,9 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 surf_of_face[n_p + k] = bt.bspline_surface(SurfaceNet(
                     degree=1, poles=P, umults=[2, 2], vmults=[2, 2], uknots=[0.0, 1.0], vknots=[0.0, 1.0],
                     uperiodic=False, vperiodic=False))
-            M = np.stack([b - a, c - a], axis=2)                       # (K, 3, 2)
-            tri_X, tri_Y = np.linalg.pinv(M)[:, 0, :], np.linalg.pinv(M)[:, 1, :]
+            # (u, v) of a point in the triangle's plane: the rows of M's pseudo-inverse
+            inv = np.linalg.pinv(np.stack([b - a, c - a], axis=2))     # (K, 2, 3)
+            tri_X, tri_Y = inv[:, 0, :], inv[:, 1, :]
         else:
             for k in range(len(tri_faces)):
                 surf_of_face[n_p + k] = bt.plane(a[k], N[k], X[k], Y[k])

@@ -168,8 +168,5 @@ def without_timings(report: dict) -> dict:
     Why: users diff reports and keep them under version control; the same
     input must give a byte-identical file unless timings are asked for.
     """
-    out = {k: v for k, v in report.items() if k not in TIMING_KEYS}
-    for key in ("stats", "decomposition"):
-        if isinstance(out.get(key), dict):
-            out[key] = {k: v for k, v in out[key].items() if k not in TIMING_KEYS}
-    return out
+    return {k: without_timings(v) if isinstance(v, dict) else v
+            for k, v in report.items() if k not in TIMING_KEYS}
