@@ -173,7 +173,27 @@ def test_coarse_closed_mesh_keeps_its_volume_by_shorter_handles():
     assert fitted.report["volume_error"] <= 0.005
     assert 0.0 < fitted.report["handle_scale"] < 1.0
     assert fitted.report["valid"] and fitted.report["closed"]
-    assert fitted.report["max_vertex_distance"] <= 1e-12
+    assert fitted.report["max_vertex_distance"] <= 1e-9 * fitted.report["bbox_diagonal"]
+
+
+def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
+    """The STEP-shortening rounding (breptext.pole_quantum) stays inside the issue's 1e-9 of the diagonal."""
+    dec = H.cube(k=6, sphere=True, split=True)
+    res = build_shape(dec)
+    r = res.report
+    q = r["pole_quantum"]
+    assert q > 0 and r["valid"] and r["closed"]
+    assert r["max_vertex_distance"] <= 1e-9 * r["bbox_diagonal"]
+    assert r["max_gap"] <= 1e-7
+    checked = 0
+    for face in res.shape.Faces:
+        s = face.Surface
+        if s.TypeId != "Part::GeomBSplineSurface":
+            continue
+        P = np.array([[(p.x, p.y, p.z) for p in row] for row in s.getPoles()])
+        assert np.all(np.abs(P / q - np.round(P / q)) < 1e-3)
+        checked += 1
+    assert checked == r["patches"]
 
 
 @pytest.mark.parametrize("scale, offset", [(1e-9, 0.0), (1e-6, 0.0), (1e6, 0.0), (1e9, 0.0), (1.0, 1e9)],

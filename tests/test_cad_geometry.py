@@ -141,21 +141,36 @@ def test_bad_input_raises_mesh_error():
         assemble(holey)
 
 
-def test_c1_knots_drop_vertex_rows_but_keep_the_surface_through_the_vertices():
+def test_smooth_sides_make_c2_surfaces_with_one_pole_per_vertex_plus_a_ring():
     dec = H.cube(k=6, sphere=True, split=False)
     grids = [(p.grid, p.periodic) for p in dec.patches]
     e = build_mesh_edges(dec.vertices, dec.triangles, grids=grids)
-    assert (e.partner >= 0).any()
+    assert (e.partner >= 0).any() and e.c2.any()
+    c1 = build_mesh_edges(dec.vertices, dec.triangles, grids=grids, c2=False)
+    assert not c1.c2.any()
     plain = build_mesh_edges(dec.vertices, dec.triangles)
+    from freecad.quadpatch.cad.patchsurface import bezier_poles
     for p in dec.patches:
         net = patch_net(p.grid, dec.vertices, e)
         m, n = p.shape
-        # on a smooth sphere every interior knot line joins C1: multiplicity 2, one pole row fewer each
-        assert net.umults == [4] + [2] * (m - 1) + [4] and net.vmults == [4] + [2] * (n - 1) + [4]
-        assert net.poles.shape == (2 * m + 2, 2 * n + 2, 3)
+        # on a smooth sphere every side is one C2 spline: every knot simple
+        assert net.umults == [4] + [1] * (m - 1) + [4] and net.vmults == [4] + [1] * (n - 1) + [4]
+        assert net.poles.shape == (m + 3, n + 3, 3)
         u, v = np.meshgrid(np.arange(m + 1.0), np.arange(n + 1.0), indexing="ij")
         assert np.allclose(evaluate_net(net, u, v), dec.vertices[p.grid], atol=1e-14)
-        # the C1 net describes a smooth surface: one-sided derivatives agree across a knot line
+        B = bezier_poles(net)
+        for Q in (B, np.swapaxes(B, 0, 1)):
+            k = (Q.shape[0] - 1) // 3
+            for i in range(1, k):
+                left = Q[3 * i] - 2 * Q[3 * i - 1] + Q[3 * i - 2]
+                right = Q[3 * i + 2] - 2 * Q[3 * i + 1] + Q[3 * i]
+                assert np.allclose(left, right, atol=1e-13), "not C2 across a knot line"
+                assert np.allclose(Q[3 * i] - Q[3 * i - 1], Q[3 * i + 1] - Q[3 * i], atol=1e-13)
+        # C1 sides (c2=False): multiplicity 2, one pole row fewer per knot than C0
+        net1 = patch_net(p.grid, dec.vertices, c1)
+        assert net1.umults == [4] + [2] * (m - 1) + [4] and net1.poles.shape == (2 * m + 2, 2 * n + 2, 3)
+        assert np.allclose(evaluate_net(net1, u, v), dec.vertices[p.grid], atol=1e-14)
+        # sides that join only C0 (no grid lines known): every cell its own Bezier
         full = np.asarray(patch_net(p.grid, dec.vertices, plain).poles)
         assert full.shape == (3 * m + 1, 3 * n + 1, 3)
     # sides shared by two patches are the same curves (up to rounding)

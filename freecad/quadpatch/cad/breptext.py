@@ -23,6 +23,23 @@ TOL = 1e-7  # Precision::Confusion(), OpenCASCADE's default vertex/edge/face tol
 _KINDS = ("Ve", "Ed", "Wi", "Fa", "Sh", "So", "Co")
 
 
+def pole_quantum(diagonal: float, tol: float = TOL) -> float:
+    """The power of ten that 3D poles are rounded to: short numbers in STEP, every promise kept.
+
+    Why: a STEP file is mostly coordinates, and OpenCASCADE prints each with 13
+    significant digits unless trailing zeros let it stop early.  Rounding a
+    pole by at most q/2 per coordinate moves the surface by at most 0.87 q
+    (the basis functions sum to one), so q <= 5e-10 of the bounding-box
+    diagonal keeps every original vertex within 1e-9 of it, and q <= tol/100
+    keeps each edge curve within tolerance of the faces beside it.  Vertices
+    themselves are never rounded.
+    """
+    bound = min(5e-10 * float(diagonal), float(tol) / 100.0)
+    if not bound > 0 or not np.isfinite(bound):
+        return 0.0
+    return float(10.0 ** np.floor(np.log10(bound)))
+
+
 def _nums(a) -> str:
     return " ".join(map(repr, np.asarray(a, dtype=np.float64).ravel().tolist()))
 
@@ -34,16 +51,24 @@ def _knots(knots, mults) -> str:
 class BrepText:
     """Accumulates geometry and topology; :meth:`text` returns the file content."""
 
-    def __init__(self, tol: float = TOL):
+    def __init__(self, tol: float = TOL, quantum: float = 0.0):
+        """quantum: 3D poles are rounded to multiples of it (0: written exactly), see pole_quantum."""
         self.tol = float(tol)
+        self.quantum = float(quantum)
         self.curves3d: List[str] = []
         self.curves2d: List[str] = []
         self.surfaces: List[str] = []
         self.shapes = {k: [] for k in _KINDS}
 
     # ---- geometry (indices are 1-based, as in the format) -------------------
+    def _rounded(self, P):
+        P = np.asarray(P, dtype=np.float64)
+        if self.quantum > 0:
+            P = np.round(P / self.quantum) * self.quantum
+        return P
+
     def bspline_curve(self, degree: int, poles, knots, mults) -> int:
-        poles = np.asarray(poles, dtype=np.float64)
+        poles = self._rounded(poles)
         self.curves3d.append(
             f"7 0 0  {degree} {len(poles)} {len(knots)}  {_nums(poles)}\n {_knots(knots, mults)}\n"
         )
@@ -62,7 +87,7 @@ class BrepText:
         return len(self.curves2d)
 
     def bspline_surface(self, net) -> int:
-        P = np.asarray(net.poles, dtype=np.float64)
+        P = self._rounded(net.poles)
         self.surfaces.append(
             f"9 0 0 {int(net.uperiodic)} {int(net.vperiodic)} {net.degree} {net.degree} "
             f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  {_nums(P)}\n"

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .splines import thomas
+
 #: Edges whose two triangles bend by more than this (radians) are creases and stay straight.
 CREASE_ANGLE = math.radians(30.0)
 #: An end tangent further than this from the chord is distrusted and the edge stays straight.
@@ -33,6 +35,8 @@ class MeshEdges:
     inner:    (E, 2, 3) the two inner Bezier control points, the first next to ``lo``.
     partner:  (E, 2) at each end (0: lo, 1: hi), the edge whose curve continues this one
               with a mirrored handle (C1 with uniform knots), or -1.
+    c2:       (E, 2) True where that continuation is also C2: the two edges are
+              consecutive pieces of one uniform cubic spline along a chain of edges.
     """
 
     n_vertices: int
@@ -42,6 +46,7 @@ class MeshEdges:
     straight: np.ndarray
     inner: np.ndarray
     partner: np.ndarray = None
+    c2: np.ndarray = None
 
     @property
     def linear(self) -> np.ndarray:
@@ -59,6 +64,17 @@ class MeshEdges:
         if self.partner is None:
             return np.zeros(np.shape(e1), bool)
         return self.partner[e1, self.end_of(e1, v)] == e2
+
+    def continuity(self, a, v, b) -> np.ndarray:
+        """Continuity class (splines.C0, C1 or C2) of the curves of edges (a, v) and (v, b) at v."""
+        e1 = self.lookup(a, v)
+        e2 = self.lookup(v, b)
+        if self.partner is None:
+            return np.zeros(np.shape(e1), np.int64)
+        end = self.end_of(e1, v)
+        joined = self.partner[e1, end] == e2
+        smooth2 = joined & (self.c2[e1, end] if self.c2 is not None else False)
+        return joined.astype(np.int64) + smooth2.astype(np.int64)
 
     def lookup(self, a, b) -> np.ndarray:
         """Edge indices of the vertex pairs (a, b) in either order; ValueError if one is no mesh edge."""
@@ -107,7 +123,7 @@ def _grid_line_claims(grids):
 
 
 def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
-                     crease_angle=CREASE_ANGLE, grids=(), handle_scale=1.0) -> MeshEdges:
+                     crease_angle=CREASE_ANGLE, grids=(), handle_scale=1.0, c2=True) -> MeshEdges:
     """Canonical curve of every mesh edge.
 
     straight_triangles: triangle indices whose edges must be straight (the
@@ -121,6 +137,7 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     once, so every face still sees the same curve for the same edge.
     handle_scale: tangent handles are this times a third of the edge (1 follows
     a circular arc; smaller values pull the curves towards their chords).
+    c2: with handle_scale 1, chains of C1 joins become C2 splines (see _smooth_chains).
     """
     V = np.asarray(vertices, dtype=np.float64)
     T = np.asarray(triangles, dtype=np.int64)
@@ -227,7 +244,8 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         end_normal = np.zeros((E, 2, 3))
         end_normal[curved, 0] = nrm[:k]
         end_normal[curved, 1] = nrm[k:]
-    edges = MeshEdges(nv, keys, ends, counts, straight, inner, np.full((E, 2), -1, np.int64))
+    edges = MeshEdges(nv, keys, ends, counts, straight, inner, np.full((E, 2), -1, np.int64),
+                      np.zeros((E, 2), bool))
     claims = _grid_line_claims(grids) if (degree == 3 and len(curved)) else np.zeros((0, 3), np.int64)
     if len(claims):
         a, v, b = claims.T
@@ -296,4 +314,114 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         inner[ea, ka] = xv - h
         edges.partner[ea, ka] = eb
         edges.partner[eb, kb] = ea
+        if c2 and handle_scale == 1.0:
+            _smooth_chains(edges, V)
     return edges
+
+
+def _smooth_chains(edges: MeshEdges, V) -> None:
+    """Turn every chain of C1-joined curved edges into one C2 uniform cubic spline.
+
+    Why: a C2 join lets patch surfaces and edge curves keep a knot of
+    multiplicity 1 there (one pole per vertex instead of two or three), which
+    is what keeps the STEP file small.  The chain keeps its end tangents (the
+    estimates above, or the handle of the straight edge it continues), so its
+    neighbours' curves do not change.  A chain whose spline would turn back on
+    its chords (uneven edge lengths can make a uniform spline overshoot) keeps
+    its C1 handles.
+    """
+    E = len(edges.keys)
+    ends = edges.ends
+    straight = edges.straight
+    partner = edges.partner
+    c2 = np.zeros((E, 2), bool)
+    free = ~straight
+    linked = (partner >= 0) & free[:, None]
+    linked &= free[np.maximum(partner, 0)]
+    edges.c2 = c2
+    if not linked.any():
+        return
+    nxt = np.where(linked, partner, -1)
+    # end of the partner edge at the shared vertex
+    shared = ends[np.arange(E)[:, None], np.array([[0, 1]])]
+    nxt_end = np.where(nxt >= 0, (ends[np.maximum(nxt, 0), 1] == shared).astype(np.int64), -1)
+    curved = np.flatnonzero(free & linked.any(axis=1))
+    seen = np.zeros(E, bool)
+    paths, cycles = [], []
+    nxt_l = nxt.tolist()
+    nxt_end_l = nxt_end.tolist()
+
+    def walk(e, k):
+        """Edges and their entry ends from edge e entered at end k, until the chain stops."""
+        es, ks = [], []
+        while True:
+            es.append(e)
+            ks.append(k)
+            seen[e] = True
+            out = 1 - k
+            e2 = nxt_l[e][out]
+            if e2 < 0 or seen[e2]:
+                return es, ks, e2
+            k = nxt_end_l[e][out]
+            e = e2
+
+    starts = curved[~linked[curved, 0] | ~linked[curved, 1]]
+    for e in starts.tolist():
+        if seen[e]:
+            continue
+        k = 0 if not linked[e, 0] else 1
+        es, ks, _ = walk(e, k)
+        paths.append((es, ks))
+    for e in curved.tolist():
+        if seen[e]:
+            continue
+        es, ks, _ = walk(e, 0)
+        cycles.append((es, ks))
+
+    inner = edges.inner
+    for group, closed in ((paths, False), (cycles, True)):
+        by_len = {}
+        for es, ks in group:
+            if len(es) >= (3 if closed else 2):
+                by_len.setdefault(len(es), []).append((es, ks))
+        for k, items in by_len.items():
+            es = np.array([it[0] for it in items], dtype=np.int64)      # (C, k)
+            ks = np.array([it[1] for it in items], dtype=np.int64)
+            vin = ends[es, ks]                                           # entry vertex of each edge
+            vout = ends[es, 1 - ks]
+            X = np.concatenate([V[vin], V[vout[:, -1:]]], axis=1)        # (C, k+1, 3)
+            if closed:
+                rhs = 3.0 * (np.roll(X[:, :-1], -1, axis=1) - np.roll(X[:, :-1], 1, axis=1))
+                lam = 4.0 + 2.0 * np.cos(2 * np.pi * np.arange(k) / k)
+                D = np.real(np.fft.ifft(np.fft.fft(rhs, axis=1) / lam[None, :, None], axis=1))
+                D = np.concatenate([D, D[:, :1]], axis=1)
+            else:
+                D0 = 3.0 * (inner[es[:, 0], ks[:, 0]] - X[:, 0])
+                Dk = 3.0 * (X[:, -1] - inner[es[:, -1], 1 - ks[:, -1]])
+                rhs = 3.0 * (X[:, 2:] - X[:, :-2])                      # (C, k-1, 3)
+                rhs[:, 0] -= D0
+                rhs[:, -1] -= Dk
+                K = k - 1
+                a = np.ones(K)
+                c = np.ones(K)
+                b = np.full(K, 4.0)
+                sol = thomas(a[:, None], b[:, None], c[:, None], np.moveaxis(rhs, 1, 0))
+                D = np.concatenate([D0[:, None], np.moveaxis(sol, 0, 1), Dk[:, None]], axis=1)
+            chord = X[:, 1:] - X[:, :-1]                                 # (C, k, 3)
+            # both handles of every edge must point along its chord, or the chain keeps C1
+            ok = (np.einsum("cij,cij->ci", D[:, :-1], chord) > 0) & (np.einsum("cij,cij->ci", D[:, 1:], chord) > 0)
+            span = np.linalg.norm(chord, axis=2)
+            ok &= np.linalg.norm(D[:, :-1], axis=2) <= 3.0 * span
+            ok &= np.linalg.norm(D[:, 1:], axis=2) <= 3.0 * span
+            good = ok.all(axis=1)
+            if not good.any():
+                continue
+            es, ks, X, D = es[good], ks[good], X[good], D[good]
+            inner[es, ks] = X[:, :-1] + D[:, :-1] / 3.0
+            inner[es, 1 - ks] = X[:, 1:] - D[:, 1:] / 3.0
+            # every join inside the chain (and its closing join) is C2
+            last = k if closed else k - 1
+            for i in range(last):
+                j = (i + 1) % k
+                c2[es[:, i], 1 - ks[:, i]] = True
+                c2[es[:, j], ks[:, j]] = True

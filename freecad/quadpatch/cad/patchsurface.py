@@ -1,15 +1,24 @@
 """Control nets of the patch surfaces, in numpy.
 
 A patch with an (m+1) x (n+1) vertex grid becomes one B-spline surface with
-knots 0..m in u (grid rows) and 0..n in v (grid columns).  Degree 3: every knot
-has multiplicity 3, so each grid cell is its own bicubic Bezier, each grid
-vertex is a pole (the surface passes through it exactly), and each cell side is
-the canonical curve of its mesh edge (see :mod:`edgecurves`): neighbouring
-faces share their boundaries bit for bit.  Degree 1: the bilinear net of the
-grid itself.
+knots 0..m in u (grid rows) and 0..n in v (grid columns), through every grid
+vertex.  Its four sides are made of the canonical curves of their mesh edges
+(see :mod:`edgecurves`), so neighbouring faces share their boundaries.
 
-A periodic axis drops its repeated last row of poles and is marked periodic,
-so tubes and tori close without a crack.
+Degree 3 (:func:`_spline_net`): the surface is a tensor-product interpolating
+spline, C2 across every knot line whose two ends are C2 on the patch's sides,
+C1 or C0 where a side is; a knot of continuity c has multiplicity 3 - c, so a
+smooth patch has about one pole per grid vertex (plus one ring), which is
+what keeps the STEP file small.  The interior is free: it only has to pass
+through the vertices, and its cross-derivatives follow the data.
+
+Periodic patches (tubes, tori) keep the older cell-by-cell construction
+(:func:`_cell_net`): each cell a bicubic Bezier whose sides are the canonical
+curves, knots of multiplicity 2 where every vertex of a knot line is C1.  A
+periodic axis drops its repeated last row of poles and is marked periodic, so
+tubes and tori close without a crack.
+
+Degree 1: the bilinear net of the grid itself.
 """
 from __future__ import annotations
 
@@ -19,6 +28,7 @@ from typing import List
 import numpy as np
 
 from .edgecurves import MeshEdges
+from .splines import C0, C1, bezier_to_bspline, bspline_to_bezier, hermite_bezier, mults_for
 
 
 @dataclass
@@ -31,6 +41,101 @@ class SurfaceNet:
     vknots: List[float]
     uperiodic: bool
     vperiodic: bool
+    bezier: np.ndarray = None  # the full (3m+1) x (3n+1) Bezier net where it was built that way
+
+
+def _side_bezier(seq, V, edges: MeshEdges):
+    """(3L+1, 3) Bezier net of the canonical curves along the vertex sequence seq."""
+    ctrl = edges.controls(seq[:-1], seq[1:])
+    B = np.empty((3 * (len(seq) - 1) + 1, 3))
+    B[0::3] = V[seq]
+    B[1::3] = ctrl[:, 0]
+    B[2::3] = ctrl[:, 1]
+    return B
+
+
+def _side_continuity(seq, edges: MeshEdges):
+    if len(seq) < 3:
+        return np.zeros(0, np.int64)
+    return edges.continuity(seq[:-2], seq[1:-1], seq[2:])
+
+
+def _estimates(X, cont, scale):
+    """Derivative estimates leaving (d_out) and arriving at (d_in) each knot of X (axis 0).
+
+    Finite differences of the data in the uniform parametrisation: central at
+    C1 knots, one-sided (three points where there are) at the ends and at C0
+    knots.
+    """
+    k = X.shape[0] - 1
+    fwd = np.zeros_like(X)
+    bwd = np.zeros_like(X)
+    fwd[:-1] = X[1:] - X[:-1]
+    bwd[1:] = X[1:] - X[:-1]
+    if k >= 2:
+        fwd[:-2] = (-3.0 * X[:-2] + 4.0 * X[1:-1] - X[2:]) / 2.0
+        bwd[2:] = (3.0 * X[2:] - 4.0 * X[1:-1] + X[:-2]) / 2.0
+    d_out = fwd.copy()
+    d_in = bwd.copy()
+    if k >= 2:
+        central = (X[2:] - X[:-2]) / 2.0
+        c1 = np.flatnonzero(np.asarray(cont) == C1)
+        d_out[c1 + 1] = central[c1]
+    return d_out * scale, d_in * scale
+
+
+def _bezier_derivatives(B):
+    """(d_out, d_in) of a Bezier-stitched cubic (axis 0) at its knots."""
+    k = (B.shape[0] - 1) // 3
+    d_out = np.zeros((k + 1,) + B.shape[1:])
+    d_in = np.zeros_like(d_out)
+    d_out[:-1] = 3.0 * (B[1::3] - B[0:-1:3])
+    d_in[1:] = 3.0 * (B[3::3] - B[2::3])
+    return d_out, d_in
+
+
+def _interpolate_axis(X, cont, first, last, scale):
+    """Bezier net along axis 0 through X, matching the exact curves first (X[:, 0]) and last (X[:, -1]).
+
+    The derivatives the spline does not solve for are the data's finite
+    differences plus a correction blended linearly across axis 1 so that at
+    both ends they are the exact curves' own: the result's first and last
+    columns are then those curves.
+    """
+    d_out, d_in = _estimates(X, cont, scale)
+    f_out, f_in = _bezier_derivatives(first)
+    l_out, l_in = _bezier_derivatives(last)
+    cols = X.shape[1]
+    w = (np.arange(cols) / (cols - 1))[None, :, None]
+    d_out = d_out + (1 - w) * (f_out - d_out[:, 0])[:, None] + w * (l_out - d_out[:, -1])[:, None]
+    d_in = d_in + (1 - w) * (f_in - d_in[:, 0])[:, None] + w * (l_in - d_in[:, -1])[:, None]
+    B = hermite_bezier(X, d_out, d_in, cont, axis=0)
+    B[:, 0] = first
+    B[:, -1] = last
+    return B
+
+
+def _spline_net(g, V, edges: MeshEdges, scale=1.0) -> SurfaceNet:
+    """Degree-3 tensor-product spline through the grid with the canonical sides (module docstring)."""
+    m, n = g.shape[0] - 1, g.shape[1] - 1
+    s_v0 = _side_bezier(g[:, 0], V, edges)      # v = 0, along u
+    s_vn = _side_bezier(g[:, n], V, edges)
+    s_u0 = _side_bezier(g[0, :], V, edges)      # u = 0, along v
+    s_um = _side_bezier(g[m, :], V, edges)
+    cu = np.minimum(_side_continuity(g[:, 0], edges), _side_continuity(g[:, n], edges))
+    cv = np.minimum(_side_continuity(g[0, :], edges), _side_continuity(g[m, :], edges))
+    D = V[g]
+    rows = _interpolate_axis(D, cu, s_v0, s_vn, scale)                                # (3m+1, n+1, 3)
+    B = _interpolate_axis(np.swapaxes(rows, 0, 1), cv, s_u0, s_um, scale)             # (3n+1, 3m+1, 3)
+    B = np.ascontiguousarray(np.swapaxes(B, 0, 1))
+    umults = mults_for(cu)
+    vmults = mults_for(cv)
+    P = bezier_to_bspline(bezier_to_bspline(B, umults, axis=0), vmults, axis=1)
+    return SurfaceNet(
+        degree=3, poles=P, umults=umults, vmults=vmults,
+        uknots=[float(i) for i in range(m + 1)], vknots=[float(j) for j in range(n + 1)],
+        uperiodic=False, vperiodic=False, bezier=B,
+    )
 
 
 def _mults(cells, degree, periodic):
@@ -39,11 +144,21 @@ def _mults(cells, degree, periodic):
     return [degree + 1] + [degree] * (cells - 1) + [degree + 1]
 
 
-def patch_net(grid, vertices, edges: MeshEdges, degree=3, periodic=(False, False)) -> SurfaceNet:
-    """The control net of one patch (see the module docstring)."""
+def patch_net(grid, vertices, edges: MeshEdges, degree=3, periodic=(False, False), scale=1.0) -> SurfaceNet:
+    """The control net of one patch (see the module docstring).
+
+    scale: multiplies the interior derivative estimates (the volume fit's
+    handle_scale, so that the interior follows the shortened side handles).
+    """
     g = np.asarray(grid, dtype=np.int64)
+    if degree == 3 and not (periodic[0] or periodic[1]):
+        return _spline_net(g, vertices, edges, scale)
+    return _cell_net(g, vertices, edges, degree, periodic)
+
+
+def _cell_net(g, V, edges: MeshEdges, degree, periodic) -> SurfaceNet:
+    """Cell-by-cell net: each cell a Bezier whose sides are the canonical curves (module docstring)."""
     m, n = g.shape[0] - 1, g.shape[1] - 1
-    V = vertices
     if degree == 1:
         P = V[g]
     else:
@@ -113,8 +228,12 @@ def _smooth_knots(g, edges: MeshEdges) -> np.ndarray:
 
 def bezier_poles(net: SurfaceNet) -> np.ndarray:
     """The full Bezier net ((p*m+1) x (p*n+1)) of a net, with removed knot rows put back and the seam repeated."""
+    if net.bezier is not None:
+        return net.bezier
     P = net.poles
     p = net.degree
+    if p == 3 and not (net.uperiodic or net.vperiodic) and min(net.umults + net.vmults) < 2:
+        return bspline_to_bezier(bspline_to_bezier(P, net.umults, axis=0), net.vmults, axis=1)
     for axis, mults, periodic in ((0, net.umults, net.uperiodic), (1, net.vmults, net.vperiodic)):
         Q = np.moveaxis(P, axis, 0)
         if periodic:

@@ -20,9 +20,10 @@ from typing import Dict, List
 import numpy as np
 
 from ..core.model import Decomposition, MeshError
-from .breptext import TOL, BrepText
+from .breptext import TOL, BrepText, pole_quantum
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_net
+from .splines import bezier_to_bspline, mults_for
 
 
 @dataclass
@@ -45,6 +46,7 @@ class Assembly:
     bbox_diagonal: float
     skipped_triangles: List[int] = field(default_factory=list)
     volume: float = 0.0               # exact (quadrature) volume enclosed by the closed components' faces
+    pole_quantum: float = 0.0         # 3D poles were rounded to multiples of this (0: exact)
 
 
 class _UnionFind:
@@ -115,7 +117,7 @@ def _signed_volume(V, T):
 
 
 def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
-             handle_scale: float = 1.0) -> Assembly:
+             handle_scale: float = 1.0, round_poles: bool = True) -> Assembly:
     """Decide the faces, edges and vertices of the result and write them as BRep text."""
     _check(dec, degree)
     V = np.ascontiguousarray(dec.vertices, dtype=np.float64)
@@ -132,7 +134,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]) if len(T) else np.zeros((0, 3))
 
     patches = list(dec.patches)
-    nets = [patch_net(p.grid, V, edges, degree, p.periodic) for p in patches]
+    nets = [patch_net(p.grid, V, edges, degree, p.periodic, scale=handle_scale) for p in patches]
 
     skipped: List[int] = []
     tri_faces = np.zeros(0, np.int64)
@@ -304,7 +306,8 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             comp_closed[comp_of_root[roots[uses[0][0]]]] = False
 
     # ---- write the BRep text ------------------------------------------
-    bt = BrepText(tol=brep_tolerance(V))
+    tol = brep_tolerance(V)
+    bt = BrepText(tol=tol, quantum=pole_quantum(diag, tol) if (round_poles and degree == 3) else 0.0)
     surf_of_face = [0] * n_faces
     for f, net in enumerate(nets):
         surf_of_face[f] = bt.bspline_surface(net)
@@ -359,9 +362,9 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     interior = not_last.copy()
     interior[v_off[:-1]] = False
     ii = np.flatnonzero(interior)
-    all_smooth = np.zeros(len(all_v), bool)
+    all_cont = np.zeros(len(all_v), np.int64)
     if degree == 3 and len(ii):
-        all_smooth[ii] = edges.continues(all_v[ii - 1], all_v[ii], all_v[ii + 1])
+        all_cont[ii] = edges.continuity(all_v[ii - 1], all_v[ii], all_v[ii + 1])
 
     edge_handle = []
     for seg, verts in enumerate(seg_verts):
@@ -377,16 +380,10 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             poles[1::3] = ctrl[:, 0]
             poles[2::3] = ctrl[:, 1]
             poles[-1] = V[verts[-1]]
-            mults = [4] + [3] * (k - 1) + [4]
-            if k > 1:
-                # C1 joins (mirrored handles) drop to multiplicity 2, as in the surfaces
-                smooth = all_smooth[v_off[seg] + 1:v_off[seg + 1] - 1]
-                if smooth.any():
-                    keep = np.ones(len(poles), bool)
-                    for i in np.flatnonzero(smooth) + 1:
-                        keep[3 * i] = False
-                        mults[i] = 2
-                    poles = poles[keep]
+            # C1 joins drop to multiplicity 2 and C2 joins to 1, as in the surfaces
+            mults = mults_for(all_cont[v_off[seg] + 1:v_off[seg + 1] - 1])
+            if min(mults) < 3:
+                poles = bezier_to_bspline(poles, mults)
             cdeg, cmults = 3, mults
             curve = bt.bspline_curve(3, poles, range(k + 1), mults)
         pcs, seams = [], []
@@ -432,7 +429,6 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
                     enclosed += sign * net_flux_volume(nets[f], origin=centre)
                 else:
                     t = tri_faces[f - n_p]
-                    sign = 1.0 if face_fwd[f] else -1.0
                     enclosed += sign * _signed_volume(Vc, T[t][None, :])
             flip = enclosed < 0
             total_volume += abs(enclosed)
@@ -452,5 +448,5 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         components=comps, segments=len(seg_verts), free_segments=free_segments,
         free_mesh_edges=free_mesh_edges, nonmanifold_segments=nonmanifold,
         inconsistent_segments=inconsistent, reoriented_faces=reoriented, mesh_volume=mesh_volume, bbox_diagonal=diag,
-        skipped_triangles=skipped, volume=total_volume,
+        skipped_triangles=skipped, volume=total_volume, pole_quantum=bt.quantum,
     )

@@ -1,0 +1,181 @@
+"""Uniform cubic splines in Hermite and Bezier form, and their B-spline poles, in numpy.
+
+Why this module: every curve and surface QuadPatch writes has its knots at the
+integers (one knot per mesh vertex along a grid line), and its continuity at
+each knot is decided by topology (C2 along a smooth chain of patch sides, C1
+where a curved side meets a straight one, C0 at a corner).  Working in Hermite
+form (value and derivative at each knot) makes interpolation a tridiagonal
+solve; the Bezier form is what the rest of the package evaluates; the
+B-spline form with the fewest knots (multiplicity 3 - continuity) is what goes
+into the file, because its poles are what make a STEP file large.
+
+Conversions are exact: Bezier -> B-spline reads each pole off the blossom of
+one polynomial piece (the dual functional property), B-spline -> Bezier
+inserts knots.  Everything works along one axis of an array, so surfaces are
+converted with the same code as curves.
+
+numpy only: this module never imports FreeCAD.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+#: continuity classes of an interior knot, and the multiplicity each needs
+C0, C1, C2 = 0, 1, 2
+
+
+def mults_for(cont: Sequence[int]) -> list:
+    """Clamped cubic multiplicities for interior knots of the given continuity (3 - continuity)."""
+    return [4] + [3 - int(c) for c in cont] + [4]
+
+
+def full_knots(mults: Sequence[int]) -> np.ndarray:
+    """The knot vector with each integer knot i repeated mults[i] times."""
+    return np.repeat(np.arange(len(mults), dtype=np.float64), np.asarray(mults, dtype=np.int64))
+
+
+def thomas(a, b, c, d):
+    """Solve tridiagonal systems a[i] x[i-1] + b[i] x[i] + c[i] x[i+1] = d[i] along axis 0.
+
+    a, b, c broadcast against d[i] (so one matrix may serve many right-hand
+    sides, or many independent systems run side by side); a[0] and c[-1] are
+    ignored.  A Python loop over the K unknowns, vectorised across the rest.
+    """
+    d = np.array(d, dtype=np.float64, copy=True)
+    K = d.shape[0]
+    if K == 0:
+        return d
+    a = np.broadcast_to(a, (K,) + np.shape(a)[1:])
+    b = np.broadcast_to(b, (K,) + np.shape(b)[1:])
+    c = np.broadcast_to(c, (K,) + np.shape(c)[1:])
+    cp = [None] * K
+    denom = b[0]
+    cp[0] = c[0] / denom
+    d[0] = d[0] / _expand(denom, d[0])
+    for i in range(1, K):
+        denom = b[i] - a[i] * cp[i - 1]
+        cp[i] = c[i] / denom
+        d[i] = (d[i] - _expand(a[i], d[i]) * d[i - 1]) / _expand(denom, d[i])
+    for i in range(K - 2, -1, -1):
+        d[i] = d[i] - _expand(cp[i], d[i]) * d[i + 1]
+    return d
+
+
+def _expand(coef, like):
+    coef = np.asarray(coef)
+    return coef.reshape(coef.shape + (1,) * (np.ndim(like) - coef.ndim))
+
+
+def hermite_bezier(X, d_out, d_in, cont, axis=0) -> np.ndarray:
+    """Bezier net of the uniform cubic spline through X with the given continuity.
+
+    X: values at the knots 0..k along ``axis`` (k+1 entries).
+    cont: (k-1,) continuity of each interior knot.  At a C2 knot the
+    derivative is solved for (the spline's second derivative is continuous);
+    elsewhere it is given: d_out[i] is the derivative leaving knot i (used for
+    i = 0 and at interior C0/C1 knots), d_in[i] the derivative arriving at knot
+    i (used for i = k and at interior C0 knots; a C1 knot uses d_out for both).
+    Returns the (3k+1)-long Bezier net along ``axis``.
+    """
+    X = np.moveaxis(np.asarray(X, dtype=np.float64), axis, 0)
+    d_out = np.moveaxis(np.asarray(d_out, dtype=np.float64), axis, 0).copy()
+    d_in = np.moveaxis(np.asarray(d_in, dtype=np.float64), axis, 0).copy()
+    k = X.shape[0] - 1
+    cont = np.asarray(cont, dtype=np.int64).reshape(-1)
+    if k >= 2:
+        c1 = np.flatnonzero(cont == C1) + 1
+        d_in[c1] = d_out[c1]
+        unk = np.flatnonzero(cont == C2) + 1
+        if len(unk):
+            # D[i-1] + 4 D[i] + D[i+1] = 3 (X[i+1] - X[i-1]) at every C2 knot i, where
+            # D[i-1] leaves knot i-1 and D[i+1] arrives at knot i+1; known
+            # neighbours move to the right-hand side.
+            rhs = 3.0 * (X[unk + 1] - X[unk - 1])
+            left_c2 = np.isin(unk - 1, unk)
+            right_c2 = np.isin(unk + 1, unk)
+            lk = ~left_c2
+            rk = ~right_c2
+            rhs[lk] -= d_out[unk[lk] - 1]
+            rhs[rk] -= d_in[unk[rk] + 1]
+            # consecutive unknowns couple; a gap breaks the system into blocks
+            chained_left = np.zeros(len(unk), bool)
+            chained_left[1:] = (unk[1:] - unk[:-1] == 1)
+            chained_right = np.zeros(len(unk), bool)
+            chained_right[:-1] = chained_left[1:]
+            a = chained_left.astype(np.float64)
+            c = chained_right.astype(np.float64)
+            b = np.full(len(unk), 4.0)
+            sol = thomas(a, b, c, rhs.reshape(len(unk), -1)).reshape(rhs.shape)
+            d_out[unk] = sol
+            d_in[unk] = sol
+    B = np.empty((3 * k + 1,) + X.shape[1:])
+    B[0::3] = X
+    B[1::3] = X[:-1] + d_out[:-1] / 3.0
+    B[2::3] = X[1:] - d_in[1:] / 3.0
+    return np.moveaxis(B, 0, axis)
+
+
+def bezier_to_bspline(B, mults: Sequence[int], axis=0) -> np.ndarray:
+    """B-spline poles (knots 0..k with ``mults``) of a Bezier-stitched cubic along ``axis``.
+
+    The spline must have the continuity the multiplicities claim; each pole is
+    then the blossom of one of the polynomial pieces under it, taken at the
+    pole's three inner knots (the piece chosen so that they lie within one
+    span of it, which keeps rounding at the level of the input's).
+    """
+    B = np.moveaxis(np.asarray(B, dtype=np.float64), axis, 0)
+    k = (B.shape[0] - 1) // 3
+    t = full_knots(mults)
+    n_poles = len(t) - 4
+    a = np.arange(n_poles)
+    # a span [t_j, t_j+1] under pole a: j in a..a+3, preferring a+2, a+1, a+3, a
+    span = np.full(n_poles, -1, np.int64)
+    for off in (2, 1, 3, 0):
+        j = a + off
+        ok = (span < 0) & (j < len(t) - 1)
+        jj = np.minimum(j, len(t) - 2)
+        ok &= t[jj + 1] > t[jj]
+        span[ok] = jj[ok]
+    s = t[span].astype(np.int64)                      # integer start of the chosen span
+    s = np.minimum(s, k - 1)
+    x = t[a + 1] - s
+    y = t[a + 2] - s
+    z = t[a + 3] - s
+    w0 = (1 - x) * (1 - y) * (1 - z)
+    w1 = x * (1 - y) * (1 - z) + (1 - x) * y * (1 - z) + (1 - x) * (1 - y) * z
+    w2 = x * y * (1 - z) + x * (1 - y) * z + (1 - x) * y * z
+    w3 = x * y * z
+    b = 3 * s
+    ex = (slice(None),) + (None,) * (B.ndim - 1)
+    P = w0[ex] * B[b] + w1[ex] * B[b + 1] + w2[ex] * B[b + 2] + w3[ex] * B[b + 3]
+    return np.moveaxis(P, 0, axis)
+
+
+def bspline_to_bezier(P, mults: Sequence[int], axis=0) -> np.ndarray:
+    """The Bezier net ((3k+1) long) of a clamped uniform-knot cubic B-spline along ``axis``."""
+    P = np.moveaxis(np.asarray(P, dtype=np.float64), axis, 0)
+    mults = [int(m) for m in mults]
+    k = len(mults) - 1
+    t = list(full_knots(mults))
+    Q = P.copy()
+    for i in range(1, k):
+        for _ in range(3 - mults[i]):
+            Q, t = _insert(Q, t, float(i))
+    return np.moveaxis(Q, 0, axis)
+
+
+def _insert(Q, t, u):
+    """Boehm's insertion of knot u (cubic) into poles Q (along axis 0) with knot vector t."""
+    t = np.asarray(t, dtype=np.float64)
+    r = int(np.searchsorted(t, u, side="right")) - 1   # t[r] <= u < t[r+1]
+    n = Q.shape[0]
+    new = np.empty((n + 1,) + Q.shape[1:])
+    new[: r - 2] = Q[: r - 2]
+    for i in range(r - 2, r + 1):
+        alpha = (u - t[i]) / (t[i + 3] - t[i])
+        new[i] = alpha * Q[i] + (1 - alpha) * Q[i - 1]
+    new[r + 1:] = Q[r:]
+    t2 = np.insert(t, r + 1, u)
+    return new, list(t2)
