@@ -18,6 +18,7 @@ numpy only: this module never imports FreeCAD.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -87,25 +88,22 @@ def hermite_bezier(X, d_out, d_in, cont, axis=0) -> np.ndarray:
     if k >= 2:
         c1 = np.flatnonzero(cont == C1) + 1
         d_in[c1] = d_out[c1]
-        unk = np.flatnonzero(cont == C2) + 1
+        is_c2 = np.zeros(k + 1, bool)
+        is_c2[1:-1] = cont == C2
+        unk = np.flatnonzero(is_c2)
         if len(unk):
             # D[i-1] + 4 D[i] + D[i+1] = 3 (X[i+1] - X[i-1]) at every C2 knot i, where
             # D[i-1] leaves knot i-1 and D[i+1] arrives at knot i+1; known
             # neighbours move to the right-hand side.
             rhs = 3.0 * (X[unk + 1] - X[unk - 1])
-            left_c2 = np.isin(unk - 1, unk)
-            right_c2 = np.isin(unk + 1, unk)
-            lk = ~left_c2
-            rk = ~right_c2
-            rhs[lk] -= d_out[unk[lk] - 1]
-            rhs[rk] -= d_in[unk[rk] + 1]
+            left_c2 = is_c2[unk - 1]
+            right_c2 = is_c2[unk + 1]
+            rhs -= np.where(left_c2.reshape((-1,) + (1,) * (rhs.ndim - 1)),
+                            0.0, d_out[unk - 1])
+            rhs -= np.where(right_c2.reshape((-1,) + (1,) * (rhs.ndim - 1)), 0.0, d_in[unk + 1])
             # consecutive unknowns couple; a gap breaks the system into blocks
-            chained_left = np.zeros(len(unk), bool)
-            chained_left[1:] = (unk[1:] - unk[:-1] == 1)
-            chained_right = np.zeros(len(unk), bool)
-            chained_right[:-1] = chained_left[1:]
-            a = chained_left.astype(np.float64)
-            c = chained_right.astype(np.float64)
+            a = left_c2.astype(np.float64)
+            c = right_c2.astype(np.float64)
             b = np.full(len(unk), 4.0)
             sol = thomas(a, b, c, rhs.reshape(len(unk), -1)).reshape(rhs.shape)
             d_out[unk] = sol
@@ -126,7 +124,18 @@ def bezier_to_bspline(B, mults: Sequence[int], axis=0) -> np.ndarray:
     span of it, which keeps rounding at the level of the input's).
     """
     B = np.moveaxis(np.asarray(B, dtype=np.float64), axis, 0)
-    k = (B.shape[0] - 1) // 3
+    rows, W = _blossom_weights(tuple(int(m) for m in mults))
+    ex = (slice(None),) + (None,) * (B.ndim - 1)
+    P = W[:, 0][ex] * B[rows[:, 0]]
+    for c in range(1, 4):
+        P = P + W[:, c][ex] * B[rows[:, c]]
+    return np.moveaxis(P, 0, axis)
+
+
+@lru_cache(maxsize=4096)
+def _blossom_weights(mults):
+    """Bezier rows (n_poles, 4) and blossom weights (n_poles, 4) giving each B-spline pole."""
+    k = len(mults) - 1
     t = full_knots(mults)
     n_poles = len(t) - 4
     a = np.arange(n_poles)
@@ -138,19 +147,20 @@ def bezier_to_bspline(B, mults: Sequence[int], axis=0) -> np.ndarray:
         jj = np.minimum(j, len(t) - 2)
         ok &= t[jj + 1] > t[jj]
         span[ok] = jj[ok]
-    s = t[span].astype(np.int64)                      # integer start of the chosen span
-    s = np.minimum(s, k - 1)
+    s = np.minimum(t[span].astype(np.int64), k - 1)      # integer start of the chosen span
     x = t[a + 1] - s
     y = t[a + 2] - s
     z = t[a + 3] - s
-    w0 = (1 - x) * (1 - y) * (1 - z)
-    w1 = x * (1 - y) * (1 - z) + (1 - x) * y * (1 - z) + (1 - x) * (1 - y) * z
-    w2 = x * y * (1 - z) + x * (1 - y) * z + (1 - x) * y * z
-    w3 = x * y * z
-    b = 3 * s
-    ex = (slice(None),) + (None,) * (B.ndim - 1)
-    P = w0[ex] * B[b] + w1[ex] * B[b + 1] + w2[ex] * B[b + 2] + w3[ex] * B[b + 3]
-    return np.moveaxis(P, 0, axis)
+    W = np.stack([
+        (1 - x) * (1 - y) * (1 - z),
+        x * (1 - y) * (1 - z) + (1 - x) * y * (1 - z) + (1 - x) * (1 - y) * z,
+        x * y * (1 - z) + x * (1 - y) * z + (1 - x) * y * z,
+        x * y * z,
+    ], axis=1)
+    rows = 3 * s[:, None] + np.arange(4)[None, :]
+    W.setflags(write=False)
+    rows.setflags(write=False)
+    return rows, W
 
 
 def bspline_to_bezier(P, mults: Sequence[int], axis=0) -> np.ndarray:
