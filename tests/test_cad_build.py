@@ -174,6 +174,11 @@ def test_coarse_closed_mesh_keeps_its_volume_by_shorter_handles():
     assert 0.0 < fitted.report["handle_scale"] < 1.0
     assert fitted.report["valid"] and fitted.report["closed"]
     assert fitted.report["max_vertex_distance"] <= 1e-9 * fitted.report["bbox_diagonal"]
+    # shortened handles keep C1 joins (knot multiplicity >= 2); the free fit is C2 (some simple knots)
+    def smallest_mult(res):
+        return min(min(f.Surface.getUMultiplicities()[1:-1] + f.Surface.getVMultiplicities()[1:-1], default=3)
+                   for f in res.shape.Faces if f.Surface.TypeId == "Part::GeomBSplineSurface")
+    assert smallest_mult(fitted) >= 2 and smallest_mult(free) == 1
 
 
 def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():

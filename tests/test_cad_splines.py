@@ -11,20 +11,18 @@ from freecad.quadpatch.cad.edgecurves import build_mesh_edges
 import cad_helpers as H
 
 
-def _random_spline(rng, k):
-    cont = rng.integers(0, 3, size=k - 1)
-    X = rng.normal(size=(k + 1, 3))
-    d_out = rng.normal(size=(k + 1, 3))
-    d_in = rng.normal(size=(k + 1, 3))
-    return X, d_out, d_in, cont
+def _random_splines(seed, count=300):
+    """(k, X, d_out, d_in, cont, Bezier net) of random uniform splines with 1..9 spans."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        k = int(rng.integers(1, 10))
+        cont = rng.integers(0, 3, size=k - 1)
+        X, d_out, d_in = (rng.normal(size=(k + 1, 3)) for _ in range(3))
+        yield k, X, d_out, d_in, cont, S.hermite_bezier(X, d_out, d_in, cont)
 
 
 def test_hermite_bezier_interpolates_and_has_the_continuity_asked_for():
-    rng = np.random.default_rng(7)
-    for _ in range(300):
-        k = int(rng.integers(1, 10))
-        X, d_out, d_in, cont = _random_spline(rng, k)
-        B = S.hermite_bezier(X, d_out, d_in, cont)
+    for k, X, d_out, d_in, cont, B in _random_splines(7):
         assert B.shape == (3 * k + 1, 3)
         assert np.array_equal(B[::3], X)
         assert np.allclose(B[1], X[0] + d_out[0] / 3) and np.allclose(B[-2], X[-1] - d_in[-1] / 3)
@@ -43,11 +41,7 @@ def test_hermite_bezier_interpolates_and_has_the_continuity_asked_for():
 
 
 def test_bspline_form_has_one_pole_per_knot_multiplicity_and_round_trips_exactly():
-    rng = np.random.default_rng(11)
-    for _ in range(300):
-        k = int(rng.integers(1, 10))
-        X, d_out, d_in, cont = _random_spline(rng, k)
-        B = S.hermite_bezier(X, d_out, d_in, cont)
+    for k, X, d_out, d_in, cont, B in _random_splines(11):
         mults = S.mults_for(cont)
         P = S.bezier_to_bspline(B, mults)
         assert len(P) == sum(mults) - 4 == (k + 3) + int(np.sum(2 - cont))
@@ -103,6 +97,58 @@ def test_smooth_chains_are_c2_through_every_joined_vertex_and_keep_their_end_tan
     assert keep.any() and (~keep).any()
     assert np.array_equal(e.inner[keep], c1.inner[keep])
     assert not np.allclose(e.inner[~keep], c1.inner[~keep])
+
+
+@pytest.mark.parametrize("mesh", ["sphere", "torus", "cylinder"])
+def test_chains_are_the_maximal_runs_of_linked_curved_edges(mesh):
+    """edgecurves._chains (pointer jumping) against a plain walk along the links."""
+    import meshgen
+    from freecad.quadpatch.cad.edgecurves import _chains
+    from freecad.quadpatch.core import decompose
+    if mesh == "sphere":
+        dec = H.cube(k=6, sphere=True, split=True)
+    else:
+        dec = decompose(*(meshgen.torus(30, 40) if mesh == "torus" else meshgen.cylinder(20, 30)))
+    e = build_mesh_edges(dec.vertices, dec.triangles, dec.leftover_triangles,
+                         grids=[(p.grid, p.periodic) for p in dec.patches], c2=False)
+    P, ends = e.partner, e.ends
+    curved = ~e.straight
+    linked = (P >= 0) & curved[:, None] & curved[np.maximum(P, 0)]
+    seen, expected = set(), set()
+
+    def walk(edge, k):
+        run = []
+        while True:
+            run.append(edge)
+            seen.add(edge)
+            nxt = int(P[edge, 1 - k])
+            if not linked[edge, 1 - k] or nxt in seen:
+                return run, bool(linked[edge, 1 - k]) and nxt == run[0]
+            k = int(ends[nxt, 1] == ends[edge, 1 - k])
+            edge = nxt
+
+    active = np.flatnonzero(linked.any(axis=1)).tolist()
+    for edge in active:
+        if edge not in seen and not linked[edge].all():
+            run, _ = walk(edge, 0 if not linked[edge, 0] else 1)
+            if len(run) >= 2:
+                expected.add((frozenset(run), False))
+    for edge in active:
+        if edge not in seen:
+            run, closed = walk(edge, 0)
+            assert closed
+            if len(run) >= 3:
+                expected.add((frozenset(run), True))
+    got = set()
+    for es, ks, closed in _chains(ends, P, linked):
+        for row, krow in zip(es, ks):
+            v_in, v_out = ends[row, krow], ends[row, 1 - krow]
+            assert np.array_equal(v_out[:-1], v_in[1:])          # consecutive edges meet
+            assert (v_out[-1] == v_in[0]) == closed
+            got.add((frozenset(row.tolist()), closed))
+    assert got == expected and expected
+    if mesh != "sphere":
+        assert any(closed for _, closed in got)
 
 
 @pytest.mark.parametrize("diag", [1e-12, 1e-6, 0.25, 1.0, 170.0, 3e9])

@@ -45,8 +45,8 @@ class MeshEdges:
     tri_count: np.ndarray
     straight: np.ndarray
     inner: np.ndarray
-    partner: np.ndarray = None
-    c2: np.ndarray = None
+    partner: np.ndarray
+    c2: np.ndarray
 
     @property
     def linear(self) -> np.ndarray:
@@ -57,24 +57,16 @@ class MeshEdges:
         """0 where vertex v is the lo end of edge e, 1 where it is the hi end."""
         return (self.ends[e, 1] == v).astype(np.int64)
 
-    def continues(self, a, v, b) -> np.ndarray:
-        """True where the curves of edges (a, v) and (v, b) join C1 at v (mirrored handles)."""
-        e1 = self.lookup(a, v)
-        e2 = self.lookup(v, b)
-        if self.partner is None:
-            return np.zeros(np.shape(e1), bool)
-        return self.partner[e1, self.end_of(e1, v)] == e2
-
     def continuity(self, a, v, b) -> np.ndarray:
-        """Continuity class (splines.C0, C1 or C2) of the curves of edges (a, v) and (v, b) at v."""
+        """Continuity class (splines.C0, C1 or C2) of the curves of edges (a, v) and (v, b) at v.
+
+        C1: mirrored handles (the partner relation); C2: also one spline (c2).
+        """
         e1 = self.lookup(a, v)
         e2 = self.lookup(v, b)
-        if self.partner is None:
-            return np.zeros(np.shape(e1), np.int64)
         end = self.end_of(e1, v)
         joined = self.partner[e1, end] == e2
-        smooth2 = joined & (self.c2[e1, end] if self.c2 is not None else False)
-        return joined.astype(np.int64) + smooth2.astype(np.int64)
+        return joined.astype(np.int64) + (joined & self.c2[e1, end]).astype(np.int64)
 
     def lookup(self, a, b) -> np.ndarray:
         """Edge indices of the vertex pairs (a, b) in either order; ValueError if one is no mesh edge."""
@@ -131,10 +123,11 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     With degree 1 every edge is straight.
     grids: (grid, periodic) of every patch.  Where a grid line passes straight
     through a vertex and no other line claims a different continuation, the
-    two edge curves get mirrored handles there (same direction, same length),
-    so the patch surfaces can drop that knot to multiplicity 2 (C1) and the
-    STEP file carries a third fewer poles.  The decision is global and made
-    once, so every face still sees the same curve for the same edge.
+    two edge curves get mirrored handles there (same direction, same length:
+    C1, so surfaces and edge curves can drop that knot to multiplicity 2), and
+    chains of such joins become C2 splines (multiplicity 1, see c2).  The
+    decision is global and made once, so every face still sees the same curve
+    for the same edge.
     handle_scale: tangent handles are this times a third of the edge (1 follows
     a circular arc; smaller values pull the curves towards their chords).
     c2: with handle_scale 1, chains of C1 joins become C2 splines (see _smooth_chains).
@@ -332,96 +325,123 @@ def _smooth_chains(edges: MeshEdges, V) -> None:
     """
     E = len(edges.keys)
     ends = edges.ends
-    straight = edges.straight
+    curved = ~edges.straight
     partner = edges.partner
     c2 = np.zeros((E, 2), bool)
-    free = ~straight
-    linked = (partner >= 0) & free[:, None]
-    linked &= free[np.maximum(partner, 0)]
     edges.c2 = c2
+    linked = (partner >= 0) & curved[:, None] & curved[np.maximum(partner, 0)]
     if not linked.any():
         return
-    nxt = np.where(linked, partner, -1)
-    # end of the partner edge at the shared vertex
-    shared = ends[np.arange(E)[:, None], np.array([[0, 1]])]
-    nxt_end = np.where(nxt >= 0, (ends[np.maximum(nxt, 0), 1] == shared).astype(np.int64), -1)
-    curved = np.flatnonzero(free & linked.any(axis=1))
-    seen = np.zeros(E, bool)
-    paths, cycles = [], []
-    nxt_l = nxt.tolist()
-    nxt_end_l = nxt_end.tolist()
-
-    def walk(e, k):
-        """Edges and their entry ends from edge e entered at end k, until the chain stops."""
-        es, ks = [], []
-        while True:
-            es.append(e)
-            ks.append(k)
-            seen[e] = True
-            out = 1 - k
-            e2 = nxt_l[e][out]
-            if e2 < 0 or seen[e2]:
-                return es, ks, e2
-            k = nxt_end_l[e][out]
-            e = e2
-
-    starts = curved[~linked[curved, 0] | ~linked[curved, 1]]
-    for e in starts.tolist():
-        if seen[e]:
-            continue
-        k = 0 if not linked[e, 0] else 1
-        es, ks, _ = walk(e, k)
-        paths.append((es, ks))
-    for e in curved.tolist():
-        if seen[e]:
-            continue
-        es, ks, _ = walk(e, 0)
-        cycles.append((es, ks))
-
     inner = edges.inner
-    for group, closed in ((paths, False), (cycles, True)):
-        by_len = {}
-        for es, ks in group:
-            if len(es) >= (3 if closed else 2):
-                by_len.setdefault(len(es), []).append((es, ks))
-        for k, items in by_len.items():
-            es = np.array([it[0] for it in items], dtype=np.int64)      # (C, k)
-            ks = np.array([it[1] for it in items], dtype=np.int64)
-            vin = ends[es, ks]                                           # entry vertex of each edge
-            vout = ends[es, 1 - ks]
-            X = np.concatenate([V[vin], V[vout[:, -1:]]], axis=1)        # (C, k+1, 3)
-            if closed:
-                rhs = 3.0 * (np.roll(X[:, :-1], -1, axis=1) - np.roll(X[:, :-1], 1, axis=1))
-                lam = 4.0 + 2.0 * np.cos(2 * np.pi * np.arange(k) / k)
-                D = np.real(np.fft.ifft(np.fft.fft(rhs, axis=1) / lam[None, :, None], axis=1))
-                D = np.concatenate([D, D[:, :1]], axis=1)
-            else:
-                D0 = 3.0 * (inner[es[:, 0], ks[:, 0]] - X[:, 0])
-                Dk = 3.0 * (X[:, -1] - inner[es[:, -1], 1 - ks[:, -1]])
-                rhs = 3.0 * (X[:, 2:] - X[:, :-2])                      # (C, k-1, 3)
-                rhs[:, 0] -= D0
-                rhs[:, -1] -= Dk
-                K = k - 1
-                a = np.ones(K)
-                c = np.ones(K)
-                b = np.full(K, 4.0)
-                sol = thomas(a[:, None], b[:, None], c[:, None], np.moveaxis(rhs, 1, 0))
-                D = np.concatenate([D0[:, None], np.moveaxis(sol, 0, 1), Dk[:, None]], axis=1)
-            chord = X[:, 1:] - X[:, :-1]                                 # (C, k, 3)
-            # both handles of every edge must point along its chord, or the chain keeps C1
-            ok = (np.einsum("cij,cij->ci", D[:, :-1], chord) > 0) & (np.einsum("cij,cij->ci", D[:, 1:], chord) > 0)
-            span = np.linalg.norm(chord, axis=2)
-            ok &= np.linalg.norm(D[:, :-1], axis=2) <= 3.0 * span
-            ok &= np.linalg.norm(D[:, 1:], axis=2) <= 3.0 * span
-            good = ok.all(axis=1)
-            if not good.any():
-                continue
-            es, ks, X, D = es[good], ks[good], X[good], D[good]
-            inner[es, ks] = X[:, :-1] + D[:, :-1] / 3.0
-            inner[es, 1 - ks] = X[:, 1:] - D[:, 1:] / 3.0
-            # every join inside the chain (and its closing join) is C2
-            last = k if closed else k - 1
-            for i in range(last):
-                j = (i + 1) % k
-                c2[es[:, i], 1 - ks[:, i]] = True
-                c2[es[:, j], ks[:, j]] = True
+    for es, ks, closed in _chains(ends, partner, linked):
+        k = es.shape[1]
+        vin = ends[es, ks]                                           # entry vertex of each edge
+        vout = ends[es, 1 - ks]
+        X = np.concatenate([V[vin], V[vout[:, -1:]]], axis=1)        # (C, k+1, 3)
+        if closed:
+            rhs = 3.0 * (np.roll(X[:, :-1], -1, axis=1) - np.roll(X[:, :-1], 1, axis=1))
+            lam = 4.0 + 2.0 * np.cos(2 * np.pi * np.arange(k) / k)
+            D = np.real(np.fft.ifft(np.fft.fft(rhs, axis=1) / lam[None, :, None], axis=1))
+            D = np.concatenate([D, D[:, :1]], axis=1)
+        else:
+            D0 = 3.0 * (inner[es[:, 0], ks[:, 0]] - X[:, 0])
+            Dk = 3.0 * (X[:, -1] - inner[es[:, -1], 1 - ks[:, -1]])
+            rhs = 3.0 * (X[:, 2:] - X[:, :-2])                      # (C, k-1, 3)
+            rhs[:, 0] -= D0
+            rhs[:, -1] -= Dk
+            sol = thomas(np.ones(k - 1), np.full(k - 1, 4.0), np.ones(k - 1), np.moveaxis(rhs, 1, 0))
+            D = np.concatenate([D0[:, None], np.moveaxis(sol, 0, 1), Dk[:, None]], axis=1)
+        chord = X[:, 1:] - X[:, :-1]                                 # (C, k, 3)
+        # both handles of every edge must point along its chord, or the chain keeps C1
+        ok = (np.einsum("cij,cij->ci", D[:, :-1], chord) > 0) & (np.einsum("cij,cij->ci", D[:, 1:], chord) > 0)
+        span = np.linalg.norm(chord, axis=2)
+        ok &= np.linalg.norm(D[:, :-1], axis=2) <= 3.0 * span
+        ok &= np.linalg.norm(D[:, 1:], axis=2) <= 3.0 * span
+        good = ok.all(axis=1)
+        if not good.any():
+            continue
+        es, ks, X, D = es[good], ks[good], X[good], D[good]
+        inner[es, ks] = X[:, :-1] + D[:, :-1] / 3.0
+        inner[es, 1 - ks] = X[:, 1:] - D[:, 1:] / 3.0
+        # every join inside the chain (and a cycle's closing join) is C2
+        leave, enter = (slice(None), slice(1, None)) if closed else (slice(None, -1), slice(1, None))
+        c2[es[:, leave], 1 - ks[:, leave]] = True
+        c2[es[:, enter], ks[:, enter]] = True
+        if closed:
+            c2[es[:, 0], ks[:, 0]] = True
+
+
+def _chains(ends, partner, linked):
+    """The chains of linked edges, grouped by length: (edges (C, L), entry ends (C, L), closed).
+
+    Why pointer jumping instead of walking each chain: a million-triangle
+    patch has a million-edge chain network, and a Python walk over it took
+    seconds.  Each edge has two travelling states s = 2 e + k ("entered at end
+    k"), one per direction; a chain is two lists of states.  log2(length)
+    rounds of jumping give every state its distance to the chain's end and
+    the smallest state index in its direction (even for exactly one of the
+    two directions, which is the one kept).  Cycles are then cut at that
+    smallest state and ranked the same way.  Paths of one edge and cycles of
+    fewer than three are left out (nothing to smooth).
+    """
+    E = len(ends)
+    st = np.arange(2 * E)
+    e_of, k_of = st // 2, st % 2
+    nxt = partner[e_of, 1 - k_of]
+    ok = linked[e_of, 1 - k_of]
+    v_out = ends[e_of, 1 - k_of]
+    succ = np.where(ok, 2 * np.maximum(nxt, 0) + (ends[np.maximum(nxt, 0), 1] == v_out), -1)
+    active = linked.any(axis=1)[e_of]
+    dist, low, reach = _jump(succ, [st, st ^ 1])
+    copy_min = np.minimum(low[0], low[1][st ^ 1])
+    keep = active & (copy_min % 2 == 0)
+    cyclic = reach >= 0                       # never reached an end
+    # cut each kept cycle just before its smallest state and rank it as a path
+    cut = succ.copy()
+    starts = np.flatnonzero(keep & cyclic & (copy_min == st))
+    before = succ[starts ^ 1] ^ 1             # the state preceding a start in its direction
+    cut[before] = -1
+    cut[~(keep & cyclic)] = -1
+    dist_c, _, _ = _jump(cut, [])
+    pos = np.where(cyclic, dist_c[copy_min] - dist_c, dist[st ^ 1])
+    length = np.where(cyclic, dist_c[copy_min] + 1, dist[st ^ 1] + dist + 1)
+    sel = np.flatnonzero(keep & np.where(cyclic, length >= 3, length >= 2))
+    order = sel[np.lexsort((pos[sel], copy_min[sel], length[sel], cyclic[sel]))]
+    if not len(order):
+        return
+    L = length[order]
+    cyc = cyclic[order]
+    bounds = np.flatnonzero((np.diff(L) != 0) | (np.diff(cyc) != 0)) + 1
+    for grp in np.split(order, bounds):
+        n = int(length[grp[0]])
+        yield e_of[grp].reshape(-1, n), k_of[grp].reshape(-1, n), bool(cyclic[grp[0]])
+
+
+def _jump(succ, values):
+    """Pointer jumping along succ (-1 ends a list).
+
+    Returns (steps to the end, for every value array its minimum over the
+    state and all states after it, the pointers after the last round: -1
+    where the list ended, a state of the cycle on a cycle).  A round in which
+    no list ends and no minimum changes is the last: on a path some state
+    ends in every round until all have, and on a cycle the minima stop
+    changing once the jump covers the whole cycle.
+    """
+    J = succ.copy()
+    dist = (succ >= 0).astype(np.int64)
+    mins = [np.array(v, copy=True) for v in values]
+    live = np.flatnonzero(J >= 0)
+    while len(live):
+        tgt = J[live]
+        changed = False
+        for m in mins:
+            new = np.minimum(m[live], m[tgt])
+            changed = changed or bool(np.any(new != m[live]))
+            m[live] = new
+        dist[live] += dist[tgt]
+        J[live] = J[tgt]
+        still = live[J[live] >= 0]
+        if len(still) == len(live) and not changed:
+            break
+        live = still
+    return dist, mins, J

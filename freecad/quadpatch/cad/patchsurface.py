@@ -28,7 +28,7 @@ from typing import List
 import numpy as np
 
 from .edgecurves import MeshEdges
-from .splines import C0, C1, bezier_to_bspline, bspline_to_bezier, hermite_bezier, mults_for
+from .splines import C1, bezier_to_bspline, bspline_to_bezier, hermite_bezier, mults_for
 
 
 @dataclass
@@ -75,13 +75,10 @@ def _estimates(X, cont, scale):
     if k >= 2:
         fwd[:-2] = (-3.0 * X[:-2] + 4.0 * X[1:-1] - X[2:]) / 2.0
         bwd[2:] = (3.0 * X[2:] - 4.0 * X[1:-1] + X[:-2]) / 2.0
-    d_out = fwd.copy()
-    d_in = bwd.copy()
     if k >= 2:
-        central = (X[2:] - X[:-2]) / 2.0
         c1 = np.flatnonzero(np.asarray(cont) == C1)
-        d_out[c1 + 1] = central[c1]
-    return d_out * scale, d_in * scale
+        fwd[c1 + 1] = (X[c1 + 2] - X[c1]) / 2.0          # central differences at C1 knots
+    return fwd * scale, bwd * scale
 
 
 def _bezier_derivatives(B):
@@ -183,30 +180,22 @@ def _cell_net(g, V, edges: MeshEdges, degree, periodic) -> SurfaceNet:
     pu, pv = bool(periodic[0]), bool(periodic[1])
     umults = _mults(m, degree, pu)
     vmults = _mults(n, degree, pv)
+    bezier = None
     if degree == 3:
         # A knot line whose every vertex joins its two edge curves C1 (mirrored
-        # handles) drops to multiplicity 2: the vertex row of poles is then the
-        # midpoint of its neighbours and is left out (exact knot removal).
-        su = _smooth_knots(g, edges)
-        sv = _smooth_knots(g.T, edges)
-        keep_u = np.ones(P.shape[0], bool)
-        keep_v = np.ones(P.shape[1], bool)
-        for i in np.flatnonzero(su) + 1:
-            keep_u[3 * i] = False
+        # handles) drops to multiplicity 2 (exact knot removal).
+        bezier = P
+        for i in np.flatnonzero(_smooth_knots(g, edges)) + 1:
             umults[i] = 2
-        for j in np.flatnonzero(sv) + 1:
-            keep_v[3 * j] = False
+        for j in np.flatnonzero(_smooth_knots(g.T, edges)) + 1:
             vmults[j] = 2
-        P = P[keep_u][:, keep_v]
-        if pu:
-            P = P[:-1]
-        if pv:
-            P = P[:, :-1]
-    else:
-        if pu:
-            P = P[:-1]
-        if pv:
-            P = P[:, :-1]
+        P = bezier_to_bspline(P, [4] + umults[1:-1] + [4], axis=0)
+        P = bezier_to_bspline(P, [4] + vmults[1:-1] + [4], axis=1)
+    # a periodic axis: its last row repeats the first (the seam has multiplicity 3)
+    if pu:
+        P = P[:-1]
+    if pv:
+        P = P[:, :-1]
     return SurfaceNet(
         degree=degree,
         poles=P,
@@ -216,6 +205,7 @@ def _cell_net(g, V, edges: MeshEdges, degree, periodic) -> SurfaceNet:
         vknots=[float(j) for j in range(n + 1)],
         uperiodic=pu,
         vperiodic=pv,
+        bezier=bezier,
     )
 
 
@@ -223,36 +213,24 @@ def _smooth_knots(g, edges: MeshEdges) -> np.ndarray:
     """(m-1,) True where interior knot line i of the grid's first axis is C1 at every vertex."""
     if g.shape[0] < 3:
         return np.zeros(0, bool)
-    return np.all(edges.continues(g[:-2], g[1:-1], g[2:]), axis=1)
+    return np.all(edges.continuity(g[:-2], g[1:-1], g[2:]) >= C1, axis=1)
 
 
 def bezier_poles(net: SurfaceNet) -> np.ndarray:
-    """The full Bezier net ((p*m+1) x (p*n+1)) of a net, with removed knot rows put back and the seam repeated."""
+    """The full Bezier net ((p*m+1) x (p*n+1)) of a net, with removed knots put back and the seam repeated.
+
+    A periodic axis (seam of multiplicity p, as this module and OpenCASCADE's
+    reader make them) is the clamped spline through its poles and the first again.
+    """
     if net.bezier is not None:
         return net.bezier
     P = net.poles
-    p = net.degree
-    if p == 3 and not (net.uperiodic or net.vperiodic) and min(net.umults + net.vmults) < 2:
-        return bspline_to_bezier(bspline_to_bezier(P, net.umults, axis=0), net.vmults, axis=1)
     for axis, mults, periodic in ((0, net.umults, net.uperiodic), (1, net.vmults, net.vperiodic)):
         Q = np.moveaxis(P, axis, 0)
         if periodic:
             Q = np.concatenate([Q, Q[:1]], axis=0)
-        if p == 3 and any(m == 2 for m in mults):
-            rows = []
-            r = 0
-            rows.append(Q[0])
-            r = 1
-            for k in range(1, len(mults)):
-                rows.append(Q[r])
-                rows.append(Q[r + 1])
-                if k == len(mults) - 1 or mults[k] >= 3:
-                    rows.append(Q[r + 2])
-                    r += 3
-                else:
-                    rows.append((Q[r + 1] + Q[r + 2]) / 2.0)
-                    r += 2
-            Q = np.stack(rows)
+        if net.degree == 3:
+            Q = bspline_to_bezier(Q, [4] + list(mults[1:-1]) + [4])
         P = np.moveaxis(Q, 0, axis)
     return P
 

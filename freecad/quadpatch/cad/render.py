@@ -44,12 +44,9 @@ def _bezier_cells(face, samples):
     if s.isURational() or s.isVRational() or pu != pv or pu not in (1, 3):
         return None
     # multiplicity below the degree = a removed knot, put back by bezier_poles
-    # (periodic nets only ever drop C1 knots to 2)
-    any_periodic = s.isUPeriodic() or s.isVPeriodic()
-    low = 1 if (pu == 1 or not any_periodic) else 2
     for mults, knots, periodic in ((um, s.getUKnots(), s.isUPeriodic()), (vm, s.getVKnots(), s.isVPeriodic())):
         steps = np.diff(knots)
-        if any(not (low <= m <= pu) for m in mults[1:-1]) or np.ptp(steps) > 1e-12 * max(1.0, steps.max()):
+        if any(not (1 <= m <= pu) for m in mults[1:-1]) or np.ptp(steps) > 1e-12 * max(1.0, steps.max()):
             return None
         if periodic and mults[0] != pu:
             return None

@@ -117,7 +117,7 @@ def _signed_volume(V, T):
 
 
 def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
-             handle_scale: float = 1.0, round_poles: bool = True) -> Assembly:
+             handle_scale: float = 1.0) -> Assembly:
     """Decide the faces, edges and vertices of the result and write them as BRep text."""
     _check(dec, degree)
     V = np.ascontiguousarray(dec.vertices, dtype=np.float64)
@@ -307,7 +307,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
 
     # ---- write the BRep text ------------------------------------------
     tol = brep_tolerance(V)
-    bt = BrepText(tol=tol, quantum=pole_quantum(diag, tol) if (round_poles and degree == 3) else 0.0)
+    bt = BrepText(tol=tol, quantum=pole_quantum(diag, tol) if degree == 3 else 0.0)
     surf_of_face = [0] * n_faces
     for f, net in enumerate(nets):
         surf_of_face[f] = bt.bspline_surface(net)
