@@ -186,8 +186,10 @@ def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
     dec = H.cube(k=6, sphere=True, split=True)
     res = build_shape(dec)
     r = res.report
-    q = r["pole_quantum"]
-    assert q > 0 and r["valid"] and r["closed"]
+    from freecad.quadpatch.cad.netround import _central
+    q, qc = r["pole_quantum"], r["coarse_pole_quantum"]
+    assert q > 0 and qc >= 100 * q and qc <= 1e-6 * r["bbox_diagonal"]
+    assert r["valid"] and r["closed"]
     assert r["max_vertex_distance"] <= 1e-9 * r["bbox_diagonal"]
     assert r["max_gap"] <= 1e-7
     checked = 0
@@ -197,6 +199,13 @@ def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
             continue
         P = np.array([[(p.x, p.y, p.z) for p in row] for row in s.getPoles()])
         assert np.all(np.abs(P / q - np.round(P / q)) < 1e-3)
+        # the interior poles no vertex rests on alone are on the coarse grid (netround)
+        su = _central(tuple(s.getUMultiplicities()))
+        sv = _central(tuple(s.getVMultiplicities()))
+        free = np.zeros(P.shape[:2], bool)
+        free[1:-1, 1:-1] = True
+        free[np.ix_(su[1], sv[1])] = False
+        assert free.any() and np.all(np.abs(P[free] / qc - np.round(P[free] / qc)) < 1e-3)
         checked += 1
     assert checked == r["patches"]
 

@@ -2,8 +2,17 @@
 
 Reading goes through FreeCAD's Mesh module so that every format FreeCAD reads
 (STL, OBJ, PLY, OFF, AMF, ...) works; the core itself never sees FreeCAD.
+
+FreeCAD's meshes store single-precision points, which would move every vertex
+of a text file by up to half a float32 step (on the bunny 1.5e-8 of its
+diagonal, fifteen times the 1e-9 that the faces promise).  For OBJ and ASCII
+STL files the coordinates are therefore read again from the text, in double
+precision, and matched to FreeCAD's points by their float32 values: FreeCAD
+still decides the topology (merged points, dropped unused ones, its errors),
+only the digits come from the file.
 """
 import os
+import re
 
 import numpy as np
 
@@ -57,6 +66,61 @@ def _check_stl(path):
                             f"({84 + 50 * count} bytes) but the file has {size} bytes (truncated, or not an STL)")
 
 
+#: Files with more coordinate triples than this keep FreeCAD's float32 points (re-reading would be slow).
+EXACT_MAX_POINTS = 3_000_000
+
+_TRIPLE = rb"[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)"
+_PATTERNS = {".obj": re.compile(rb"^[ \t]*v" + _TRIPLE, re.M),
+             ".stl": re.compile(rb"^[ \t]*vertex" + _TRIPLE, re.M)}
+
+
+def _text_points(path):
+    """(K, 3) float64 coordinate triples as written in an OBJ or ASCII STL file, or None."""
+    pattern = _PATTERNS.get(os.path.splitext(path)[1].lower())
+    if pattern is None or os.path.getsize(path) > 64 * EXACT_MAX_POINTS:
+        return None
+    with open(path, "rb") as fh:
+        data = fh.read()
+    if path.lower().endswith(".stl") and not data[:5].lower() == b"solid":
+        return None  # binary STL: float32 is what the file holds
+    found = pattern.findall(data)
+    if not found or len(found) > EXACT_MAX_POINTS:
+        return None
+    try:
+        return np.array(found, dtype=np.bytes_).astype(np.float64)
+    except ValueError:
+        return None
+
+
+def exact_points(path, vertices):
+    """``vertices`` (FreeCAD's float32 points) with the file's own double-precision digits where they are known.
+
+    A point keeps its float32 value where the file has no triple rounding to
+    it, or two different ones.
+    """
+    P = _text_points(path)
+    if P is None or not np.all(np.isfinite(P)):
+        return vertices
+    V = np.asarray(vertices, dtype=np.float64)
+    with np.errstate(over="ignore"):
+        keys = np.vstack([P.astype(np.float32), V.astype(np.float32)]).view(np.uint32)
+    _, first, group = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    group = group.ravel()
+    n_file = len(P)
+    from_file = first < n_file                     # groups that a file triple belongs to
+    value = np.zeros((len(first), 3))
+    value[from_file] = P[first[from_file]]
+    # a float32 point two different file triples round to stays as FreeCAD has it
+    clash = np.zeros(len(first), bool)
+    clash[group[:n_file][np.any(P != value[group[:n_file]], axis=1)]] = True
+    use = from_file & ~clash
+    gv = group[n_file:]
+    out = V.copy()
+    ok = use[gv] & np.all(value[gv].astype(np.float32) == V.astype(np.float32), axis=1)
+    out[ok] = value[gv][ok]
+    return out
+
+
 def read_mesh(path):
     """Read any mesh file FreeCAD's Mesh module reads; MeshError if it cannot."""
     path = os.fspath(path)
@@ -79,6 +143,7 @@ def read_mesh(path):
     if mesh.CountFacets == 0:
         raise MeshError(f"{path}: no triangles could be read from this file (not a mesh, or corrupt)")
     try:
-        return mesh_to_arrays(mesh)
+        vertices, triangles = mesh_to_arrays(mesh)
     except MeshError as exc:
         raise MeshError(f"{path}: {exc}") from None
+    return exact_points(path, vertices), triangles

@@ -86,8 +86,9 @@ class BrepText:
         )
         return len(self.curves2d)
 
-    def bspline_surface(self, net) -> int:
-        P = self._rounded(net.poles)
+    def bspline_surface(self, net, rounded: bool = False) -> int:
+        """rounded: the net's poles are already rounded (netround.round_net) and are written as they are."""
+        P = np.asarray(net.poles, dtype=np.float64) if rounded else self._rounded(net.poles)
         self.surfaces.append(
             f"9 0 0 {int(net.uperiodic)} {int(net.vperiodic)} {net.degree} {net.degree} "
             f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  {_nums(P)}\n"

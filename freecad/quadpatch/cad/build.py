@@ -164,7 +164,9 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     on many-span faces), mesh_volume, volume_error, bbox_diagonal,
     sewing_fallback (always None: nothing is sewn), pole_quantum (the 3D
     poles were rounded to multiples of it to shorten the STEP file; at most
-    5e-10 of the diagonal, see breptext.pole_quantum), seconds per stage.
+    5e-10 of the diagonal, see breptext.pole_quantum), coarse_pole_quantum
+    (the interior patch poles that no vertex rests on alone were rounded to
+    this, at most 1e-6 of the diagonal; see netround), seconds per stage.
     """
     def tell(stage, frac):
         if progress is not None:
@@ -217,6 +219,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
         "bbox_diagonal": asm.bbox_diagonal,
         "sewing_fallback": None,
         "pole_quantum": asm.pole_quantum,
+        "coarse_pole_quantum": asm.coarse_quantum,
         "max_gap": 0.0,
     }
     t0 = time.perf_counter()

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..core.model import Decomposition, MeshError
 from .breptext import TOL, BrepText, pole_quantum
+from .netround import coarse_quantum, round_net
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_net
 from .splines import bezier_to_bspline, mults_for
@@ -47,6 +48,7 @@ class Assembly:
     skipped_triangles: List[int] = field(default_factory=list)
     volume: float = 0.0               # exact (quadrature) volume enclosed by the closed components' faces
     pole_quantum: float = 0.0         # 3D poles were rounded to multiples of this (0: exact)
+    coarse_quantum: float = 0.0       # ... and the patch poles no vertex rests on to this (netround)
 
 
 class _UnionFind:
@@ -309,8 +311,11 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     tol = brep_tolerance(V)
     bt = BrepText(tol=tol, quantum=pole_quantum(diag, tol) if degree == 3 else 0.0)
     surf_of_face = [0] * n_faces
+    coarse = coarse_quantum(diag, bt.quantum)
     for f, net in enumerate(nets):
-        surf_of_face[f] = bt.bspline_surface(net)
+        if coarse > 0:
+            nets[f] = net = round_net(net, V[np.asarray(patches[f].grid, dtype=np.int64)], bt.quantum, coarse)
+        surf_of_face[f] = bt.bspline_surface(net, rounded=coarse > 0)
     tri_X = tri_Y = None
     if len(tri_faces):
         # plane of each leftover triangle: origin at its first corner, x along its first side
@@ -449,4 +454,5 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         free_mesh_edges=free_mesh_edges, nonmanifold_segments=nonmanifold,
         inconsistent_segments=inconsistent, reoriented_faces=reoriented, mesh_volume=mesh_volume, bbox_diagonal=diag,
         skipped_triangles=skipped, volume=total_volume, pole_quantum=bt.quantum,
+        coarse_quantum=coarse,
     )
