@@ -33,6 +33,18 @@ ROUND_ROBIN_ABOVE = 48
 TOP, RIGHT, BOTTOM, LEFT = range(4)
 
 
+def _edge_k(T, t, p, q):
+    """Local index k of edge {p, q} in triangle t of the flat list T (no checks)."""
+    b = 3 * t
+    x = T[b]
+    if x != p and x != q:
+        return 1
+    x = T[b + 1]
+    if x != p and x != q:
+        return 2
+    return 0
+
+
 def _edge_index(tv, p, q):
     """Local index k of edge {p, q} in triangle tv (edge k = tv[k], tv[k+1])."""
     for k in range(3):
@@ -107,6 +119,8 @@ class Grower:
         """
         T, NB, Q, OPP, used = self.T, self.NB, self.Q, self.OPP, self.used
         k = len(tks)
+        if k == 1:
+            return self._extend1(tks[0], line[0], closed)
         opts = []
         for i in range(k):
             ti, ki = tks[i]
@@ -173,18 +187,53 @@ class Grower:
             return None
         return w, chosen, total
 
+    def _extend1(self, tk, u, closed):
+        """extend() for a one-edge side: the better of the (at most) two cells."""
+        T, NB, Q, OPP, used = self.T, self.NB, self.Q, self.OPP, self.used
+        ti, ki = tk
+        t = NB[3 * ti + ki]
+        if t < 0 or used[t]:
+            return None
+        b = 3 * t
+        e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
+        x = T[b + (e + 2) % 3]
+        fwd = T[b + e] == u
+        best = None
+        e1 = b + (e + 1) % 3
+        q = Q[e1]
+        if q < INF:
+            t2 = NB[e1]
+            if not used[t2]:
+                y = OPP[e1]
+                best = (x, y, t, t2, q) if fwd else (y, x, t, t2, q)
+        e2 = b + (e + 2) % 3
+        q2 = Q[e2]
+        if q2 < INF and (best is None or q2 < best[4]):
+            t2 = NB[e2]
+            if not used[t2]:
+                y = OPP[e2]
+                best = (y, x, t, t2, q2) if fwd else (x, y, t, t2, q2)
+        if best is None:
+            return None
+        w = [best[0], best[1]]
+        if closed and w[0] != w[1]:
+            return None
+        return w, [best], best[4]
+
     def try_side(self, p: Growing, side, verts, cache):
         """(mean Q, w, chosen, wraps) for a new row across side, or None.
 
         cache[side] keeps the last row computed for an unchanged side; it is
         reused while all its triangles are still free.
         """
-        closed = p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]
+        closed = p.periodic[1] if side == TOP or side == BOTTOM else p.periodic[0]
         got = cache[side]
         if got is not None:
             used = self.used
-            if any(used[c[2]] or used[c[3]] for c in got[1]):
-                got = None
+            for c in got[1]:
+                if used[c[2]] or used[c[3]]:
+                    got = None
+                    break
         if got is None:
             got = self.extend(p.sides[side], p.line(side), closed)
             if got is None:
@@ -192,7 +241,12 @@ class Grower:
             cache[side] = got
         w, chosen, total = got
         core = w[:-1] if closed else w
-        wraps = w == p.opposite(side) and (len(p.grid) if side in (TOP, BOTTOM) else len(p.grid[0])) >= 3
+        g = p.grid
+        if side == TOP or side == BOTTOM:
+            wraps = len(g) >= 3 and w == (g[-1] if side == TOP else g[0])
+        else:
+            col = len(g[0]) - 1 if side == LEFT else 0
+            wraps = len(g[0]) >= 3 and w[0] == g[0][col] and w == [row[col] for row in g]
         if not wraps and (len(set(core)) != len(core) or not verts.isdisjoint(core)):
             return None
         return total / len(chosen), w, chosen, wraps
@@ -205,16 +259,14 @@ class Grower:
             used[c[3]] = 1
         pairs = [(c[2], c[3]) for c in chosen]
         # Inner (triangle, edge) of the new far side and of the two new side ends.
-        far = []
-        for c in chosen:
-            t2 = c[3]
-            far.append((t2, _edge_index(T[3 * t2:3 * t2 + 3], c[0], c[1])))
+        far = [(c[3], _edge_k(T, c[3], c[0], c[1])) for c in chosen]
 
         def end_edge(i, c, wv):
             # edge line[i] - wv lies in t (if wv is t's apex) or in t2
-            t, t2 = c[2], c[3]
-            tri = t if wv in T[3 * t:3 * t + 3] else t2
-            return tri, _edge_index(T[3 * tri:3 * tri + 3], line[i], wv)
+            t = c[2]
+            b = 3 * t
+            tri = t if wv == T[b] or wv == T[b + 1] or wv == T[b + 2] else c[3]
+            return tri, _edge_k(T, tri, line[i], wv)
 
         first = end_edge(0, chosen[0], w[0])
         last = end_edge(len(line) - 1, chosen[-1], w[-1])

@@ -19,26 +19,39 @@ LINE_RATIO = 1.1
 
 def noise_folds(nverts: int, a, b, sharp, feature_folds=FEATURE_FOLDS):
     """Which of the folds (pairs with diagonal a-b, flagged by sharp) are noise:
-    not part of a connected, line-like set of at least feature_folds folds."""
+    not part of a connected, line-like set of at least feature_folds folds.
+
+    nverts (the mesh's vertex count) is kept for the callers; the sets are
+    found by union-find over the folds' own vertices only (a few thousand on
+    the meshes we know), which is far cheaper than array passes over every
+    vertex of the mesh.
+    """
     idx = np.flatnonzero(sharp)
     if len(idx) == 0:
         return idx
-    sa, sb = a[idx], b[idx]
-    nv = nverts
-    label = np.arange(nv)
-    while True:                      # connected sets by min-label propagation
-        low = np.minimum(label[sa], label[sb])
-        new = label.copy()
-        np.minimum.at(new, sa, low)
-        np.minimum.at(new, sb, low)
-        new = new[new]
-        if np.array_equal(new, label):
+    k = len(idx)
+    verts, local = np.unique(np.concatenate([a[idx], b[idx]]), return_inverse=True)
+    par = list(range(len(verts)))
+    for x, y in zip(local[:k].tolist(), local[k:].tolist()):
+        while par[x] != x:
+            par[x] = par[par[x]]
+            x = par[x]
+        while par[y] != y:
+            par[y] = par[par[y]]
+            y = par[y]
+        if x < y:
+            par[y] = x
+        elif y < x:
+            par[x] = y
+    root = np.array(par, dtype=np.int64)
+    while True:                      # every vertex straight to its set's root
+        up = root[root]
+        if np.array_equal(up, root):
             break
-        label = new
-    comp = label[sa]
-    size = np.bincount(comp, minlength=nv)[comp]
-    ends = np.unique(np.concatenate([np.stack([comp, sa], 1), np.stack([comp, sb], 1)]), axis=0)
-    nverts = np.bincount(ends[:, 0], minlength=nv)[comp]
-    line = size <= LINE_RATIO * nverts
+        root = up
+    comp = root[local[:k]]
+    size = np.bincount(comp, minlength=len(verts))[comp]          # folds per set
+    touched = np.bincount(root, minlength=len(verts))[comp]       # vertices per set
+    line = size <= LINE_RATIO * touched
     crease = (size >= feature_folds) & line
     return idx[~crease]

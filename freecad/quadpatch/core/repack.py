@@ -59,32 +59,39 @@ def _copy(p: Growing) -> Growing:
     return Growing([r[:] for r in p.grid], [r[:] for r in p.cells], p.periodic[:], [s[:] for s in p.sides])
 
 
-def _children(g: Grower, p: Growing, pkey: int, local, known):
-    """(child, key) for p grown by one best row on each side that can take one,
-    skipping children whose triangle set (key) is already known.  p's
+def _children(g: Grower, p: Growing, pkey: int, rows, local, known):
+    """(child, key, rows) for p grown by one best row on each side that can
+    take one, skipping children whose triangle set (key) is already known.
+    rows is p's row cache (see Grower.try_side); a child inherits the row of
+    the side opposite the one it grew on, whose vertices it keeps.  p's
     triangles are free on entry and on return."""
     used = g.used
     tris = _tris(p)
     for t in tris:
         used[t] = 1
     verts = {x for row in p.grid for x in row}
-    out = []
+    per0, per1 = p.periodic
+    gots = []
     for side in (TOP, RIGHT, BOTTOM, LEFT):
-        if p.periodic[0] and side in (TOP, BOTTOM) or p.periodic[1] and side in (LEFT, RIGHT):
+        if per0 and (side == TOP or side == BOTTOM) or per1 and (side == LEFT or side == RIGHT):
             continue
-        got = g.try_side(p, side, verts, [None] * 4)
-        if got is None:
-            continue
+        got = g.try_side(p, side, verts, rows)
+        if got is not None:
+            gots.append((side, got))
+    out = []
+    for side, got in gots:
         key = pkey
         for c in got[2]:
             key |= (1 << local[c[2]]) | (1 << local[c[3]])
         if key in known:
             continue
         q = _copy(p)
-        g.apply(q, side, got[1], got[2], got[3], set(verts))
+        g.apply(q, side, got[1], got[2], got[3], set())   # q's own vertex set is made when it is grown
         for c in got[2]:
             used[c[2]] = used[c[3]] = 0
-        out.append((q, key))
+        inherit = [None] * 4
+        inherit[(side + 2) % 4] = rows[(side + 2) % 4]
+        out.append((q, key, inherit))
     for t in tris:
         used[t] = 0
     return out
@@ -220,13 +227,13 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
                     if key not in rects:
                         p = g.seed(a, b, corners[4 * r:4 * r + 4], take=False)
                         rects[key] = p
-                        frontier.append((p, key))
+                        frontier.append((p, key, [None] * 4))
         over = False
         while frontier and not over:
-            for q, key in _children(g, *frontier.pop(), local, rects):
+            for q, key, rows in _children(g, *frontier.pop(), local, rects):
                 if key not in rects:
                     rects[key] = q
-                    frontier.append((q, key))
+                    frontier.append((q, key, rows))
                     if len(rects) > ZONE_RECTANGLES:
                         over = True
                         break
