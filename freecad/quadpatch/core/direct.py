@@ -31,6 +31,8 @@ INF = math.inf
 # Above this many grid rows + columns, sides are taken in turn.
 ROUND_ROBIN_ABOVE = 48
 TOP, RIGHT, BOTTOM, LEFT = range(4)
+# Row-cache marker: no row can be laid across this side (see Grower.try_side).
+BLOCKED = ()
 
 
 def _edge_k(T, t, p, q):
@@ -98,6 +100,8 @@ class Grower:
         qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
         qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
         self.Q = qual.ravel().tolist()
+        self.cand = cand
+        self._rank = None
         # OPP[t][k]: the vertex of the triangle across edge k that is not on it.
         nb = topo.nbr
         across = topo.tri[np.maximum(nb, 0)]                        # (m, 3, 3)
@@ -108,9 +112,23 @@ class Grower:
         self.OPP = np.where(nb >= 0, opp, -1).ravel().tolist()
         self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
 
+    def ranks(self):
+        """RANK[3*t + k]: rank of the candidate quad across edge k of t, or -1
+        (made on first use: only the re-packing needs it)."""
+        if self._rank is None:
+            cand = self.cand
+            rank = np.full(len(self.Q), -1, dtype=np.int64)
+            r = np.arange(len(cand.q))
+            rank[3 * cand.t[:, 0] + cand.k[:, 0]] = r
+            rank[3 * cand.t[:, 1] + cand.k[:, 1]] = r
+            self._rank = rank.tolist()
+        return self._rank
+
     # ------------------------------------------------------------------ one row
     def extend(self, tks, line, closed):
-        """Best new row across a side, or None.
+        """Best new row across a side; None when no row can be laid (nor
+        can one once more triangles are used), False when the best row
+        cannot be used (it would not close, or holds a triangle twice).
 
         tks: (triangle, local edge) inside the patch per side edge; line: the
         side's vertices.  Returns (w, chosen, total Q) where w are the new
@@ -121,12 +139,18 @@ class Grower:
         k = len(tks)
         if k == 1:
             return self._extend1(tks[0], line[0], closed)
-        opts = []
-        for i in range(k):
-            ti, ki = tks[i]
+        across = []
+        for ti, ki in tks:                  # cheap test first: the row's first triangles are free
             t = NB[3 * ti + ki]
             if t < 0 or used[t]:
                 return None
+            across.append(t)
+        opts = []
+        cost = back = None
+        backs = [None]
+        for i in range(k):
+            ti = tks[i][0]
+            t = across[i]
             b = 3 * t
             e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
             x = T[b + (e + 2) % 3]
@@ -148,27 +172,29 @@ class Grower:
                     here.append((y, x, t, t2, q) if fwd else (x, y, t, t2, q))
             if not here:
                 return None
+            # Two-state DP along the side: neighbouring cells share a new vertex.
+            if i == 0:
+                cost = [o[4] for o in here]
+            else:
+                prev = opts[-1]
+                ncost = []
+                nback = []
+                for o in here:
+                    best = INF
+                    arg = -1
+                    s = 0
+                    for p in prev:
+                        c = cost[s]
+                        if c < best and p[1] == o[0] and p[3] != o[2] and p[2] != o[3] and p[3] != o[3]:
+                            best = c
+                            arg = s
+                        s += 1
+                    ncost.append(best + o[4])
+                    nback.append(arg)
+                cost = ncost
+                backs.append(nback)
             opts.append(here)
-        # Two-state DP along the side: neighbouring cells share a new vertex.
-        cost = [o[4] for o in opts[0]]
-        back = [None]
-        for i in range(1, k):
-            prev = opts[i - 1]
-            ncost = []
-            nback = []
-            for o in opts[i]:
-                best = INF
-                arg = -1
-                for s in range(len(prev)):
-                    p = prev[s]
-                    c = cost[s]
-                    if c < best and p[1] == o[0] and p[3] != o[2] and p[2] != o[3] and p[3] != o[3]:
-                        best = c
-                        arg = s
-                ncost.append(best + o[4])
-                nback.append(arg)
-            cost = ncost
-            back.append(nback)
+        back = backs
         end = 0 if len(cost) == 1 or cost[0] <= cost[1] else 1
         total = cost[end]
         if total == INF:
@@ -181,10 +207,10 @@ class Grower:
                 s = back[i][s]
         w = [chosen[0][0]] + [c[1] for c in chosen]
         if closed and w[0] != w[-1]:
-            return None
+            return False
         tris = [c[2] for c in chosen] + [c[3] for c in chosen]
         if len(set(tris)) != len(tris):
-            return None
+            return False
         return w, chosen, total
 
     def _extend1(self, tk, u, closed):
@@ -217,17 +243,21 @@ class Grower:
             return None
         w = [best[0], best[1]]
         if closed and w[0] != w[1]:
-            return None
+            return False
         return w, [best], best[4]
 
     def try_side(self, p: Growing, side, verts, cache):
         """(mean Q, w, chosen, wraps) for a new row across side, or None.
 
         cache[side] keeps the last row computed for an unchanged side; it is
-        reused while all its triangles are still free.
+        reused while all its triangles are still free.  BLOCKED there means
+        that no row can be laid across the side (extend() gave None), which
+        stays true while the side is unchanged.
         """
         closed = p.periodic[1] if side == TOP or side == BOTTOM else p.periodic[0]
         got = cache[side]
+        if got is BLOCKED:
+            return None
         if got is not None:
             used = self.used
             for c in got[1]:
@@ -236,7 +266,9 @@ class Grower:
                     break
         if got is None:
             got = self.extend(p.sides[side], p.line(side), closed)
-            if got is None:
+            if not got:
+                if got is None:
+                    cache[side] = BLOCKED
                 return None
             cache[side] = got
         w, chosen, total = got
@@ -359,6 +391,7 @@ def grow_all(topo: Topology, cand: Candidates):
     T0 = cand.t[:, 0].tolist()
     T1 = cand.t[:, 1].tolist()
     corners = cand.corners.ravel().tolist()
+    g.lists = (T0, T1, corners)
     grown = []
     for r in range(len(T0)):
         a, b = T0[r], T1[r]

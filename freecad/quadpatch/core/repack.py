@@ -172,16 +172,8 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
     def worth(p):
         return price * 2 * p.quads > 1
 
-    T0 = cand.t[:, 0].tolist()
-    T1 = cand.t[:, 1].tolist()
-    corners = cand.corners.ravel().tolist()
-    # candidate ranks of each triangle (CSR)
-    rk = np.concatenate([np.arange(len(T0)), np.arange(len(T0))])
-    tt = np.concatenate([cand.t[:, 0], cand.t[:, 1]])
-    order = np.lexsort((rk, tt))
-    tt, rk = tt[order], rk[order]
-    start = np.searchsorted(tt, np.arange(m + 1)).tolist()
-    rk = rk.tolist()
+    T0, T1, corners = g.lists
+    RANK = g.ranks()
     st = {"zones": 0, "improved": 0, "too_big": 0, "capped": 0}
     out = [p for p in grown if p.quads > zone_quads]
     seen = bytearray(m)
@@ -220,7 +212,10 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
         rects = {}
         frontier = []
         for t in comp:
-            for r in rk[start[t]:start[t + 1]]:
+            r0, r1, r2 = RANK[3 * t], RANK[3 * t + 1], RANK[3 * t + 2]
+            for r in sorted((r0, r1, r2)):     # the triangle's candidates, best first
+                if r < 0:
+                    continue
                 a, b = T0[r], T1[r]
                 if (a == t or b == t) and not used[a] and not used[b]:
                     key = (1 << local[a]) | (1 << local[b])
