@@ -102,6 +102,8 @@ class Grower:
         self.Q = qual.ravel().tolist()
         self.cand = cand
         self._rank = None
+        # candidates by rank: the two triangles, and the four corners flat
+        self.lists = (cand.t[:, 0].tolist(), cand.t[:, 1].tolist(), cand.corners.ravel().tolist())
         # OPP[t][k]: the vertex of the triangle across edge k that is not on it.
         nb = topo.nbr
         across = topo.tri[np.maximum(nb, 0)]                        # (m, 3, 3)
@@ -388,10 +390,7 @@ def grow_all(topo: Topology, cand: Candidates):
     """(grower, growing patches): a patch from every free quad, best quad first."""
     g = Grower(topo, cand)
     used = g.used
-    T0 = cand.t[:, 0].tolist()
-    T1 = cand.t[:, 1].tolist()
-    corners = cand.corners.ravel().tolist()
-    g.lists = (T0, T1, corners)
+    T0, T1, corners = g.lists
     grown = []
     for r in range(len(T0)):
         a, b = T0[r], T1[r]
@@ -402,9 +401,27 @@ def grow_all(topo: Topology, cand: Candidates):
 
 
 def to_patches(grown: List[Growing], rep: np.ndarray) -> List[Patch]:
-    return [Patch(grid=rep[np.array(p.grid, dtype=np.int64)],
-                  triangles=np.array(p.cells, dtype=np.int64).reshape(-1),
-                  periodic=(p.periodic[0], p.periodic[1])) for p in grown]
+    # One array conversion for all patches (most are small, and numpy's
+    # per-call overhead would dominate them); each patch gets its own copy.
+    verts, tris = [], []
+    for p in grown:
+        for row in p.grid:
+            verts.extend(row)
+        for row in p.cells:
+            for c in row:
+                tris.extend(c)
+    allv = rep[np.array(verts, dtype=np.int64)]
+    allt = np.array(tris, dtype=np.int64)
+    out = []
+    i = j = 0
+    for p in grown:
+        r, c = len(p.grid), len(p.grid[0])
+        n = 2 * (r - 1) * (c - 1)
+        out.append(Patch(grid=allv[i:i + r * c].reshape(r, c).copy(), triangles=allt[j:j + n].copy(),
+                         periodic=(p.periodic[0], p.periodic[1])))
+        i += r * c
+        j += n
+    return out
 
 
 def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
