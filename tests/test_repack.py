@@ -219,3 +219,48 @@ def test_fandisk_creases_are_features():
     loose = candidate_quads(topo, Q_MAX, PHI_MIN, PHI_FLOOR)
     assert strict.considered - len(strict.q) > 600       # it has folds ...
     assert np.array_equal(strict.t, loose.t) and np.array_equal(strict.q, loose.q)   # ... all kept
+
+
+@SETTINGS
+@given(nv=st.integers(2, 40), k=st.integers(0, 120), feature=st.integers(1, 12), seed=st.integers(0, 10_000))
+def test_noise_folds_match_a_plain_component_search(nv, k, feature, seed):
+    # folds.noise_folds finds connected fold sets by union-find; check it against a BFS.
+    from freecad.quadpatch.core import folds
+    rng = np.random.default_rng(seed)
+    a = rng.integers(0, nv, size=k)
+    b = rng.integers(0, nv, size=k)
+    sharp = rng.random(k) < 0.7
+    got = folds.noise_folds(nv, a, b, sharp, feature_folds=feature)
+    idx = np.flatnonzero(sharp)
+    adj = {}
+    for i in idx:
+        adj.setdefault(int(a[i]), []).append(int(b[i]))
+        adj.setdefault(int(b[i]), []).append(int(a[i]))
+    comp = {}
+    for v0 in adj:
+        if v0 in comp:
+            continue
+        comp[v0] = v0
+        stack = [v0]
+        while stack:
+            x = stack.pop()
+            for y in adj[x]:
+                if y not in comp:
+                    comp[y] = v0
+                    stack.append(y)
+    want = []
+    for i in idx:
+        c = comp[int(a[i])]
+        size = sum(1 for j in idx if comp[int(a[j])] == c)
+        touched = sum(1 for v in comp if comp[v] == c)
+        if not (size >= feature and size <= folds.LINE_RATIO * touched):
+            want.append(int(i))
+    assert got.tolist() == want
+
+
+def test_patches_own_their_arrays():
+    v, t = meshgen.grid(12, 12, seed=5)
+    dec = decompose_next(v, t)
+    assert len(dec.patches) >= 1
+    for p in dec.patches:
+        assert p.grid.base is None and p.triangles.base is None
