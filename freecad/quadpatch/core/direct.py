@@ -31,6 +31,20 @@ INF = math.inf
 # Above this many grid rows + columns, sides are taken in turn.
 ROUND_ROBIN_ABOVE = 48
 TOP, RIGHT, BOTTOM, LEFT = range(4)
+# Row-cache marker: no row can be laid across this side (see Grower.try_side).
+BLOCKED = ()
+
+
+def _edge_k(T, t, p, q):
+    """Local index k of edge {p, q} in triangle t of the flat list T (no checks)."""
+    b = 3 * t
+    x = T[b]
+    if x != p and x != q:
+        return 1
+    x = T[b + 1]
+    if x != p and x != q:
+        return 2
+    return 0
 
 
 def _edge_index(tv, p, q):
@@ -86,6 +100,10 @@ class Grower:
         qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
         qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
         self.Q = qual.ravel().tolist()
+        self.cand = cand
+        self._rank = None
+        # candidates by rank: the two triangles, and the four corners flat
+        self.lists = (cand.t[:, 0].tolist(), cand.t[:, 1].tolist(), cand.corners.ravel().tolist())
         # OPP[t][k]: the vertex of the triangle across edge k that is not on it.
         nb = topo.nbr
         across = topo.tri[np.maximum(nb, 0)]                        # (m, 3, 3)
@@ -96,9 +114,23 @@ class Grower:
         self.OPP = np.where(nb >= 0, opp, -1).ravel().tolist()
         self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
 
+    def ranks(self):
+        """RANK[3*t + k]: rank of the candidate quad across edge k of t, or -1
+        (made on first use: only the re-packing needs it)."""
+        if self._rank is None:
+            cand = self.cand
+            rank = np.full(len(self.Q), -1, dtype=np.int64)
+            r = np.arange(len(cand.q))
+            rank[3 * cand.t[:, 0] + cand.k[:, 0]] = r
+            rank[3 * cand.t[:, 1] + cand.k[:, 1]] = r
+            self._rank = rank.tolist()
+        return self._rank
+
     # ------------------------------------------------------------------ one row
     def extend(self, tks, line, closed):
-        """Best new row across a side, or None.
+        """Best new row across a side; None when no row can be laid (nor
+        can one once more triangles are used), False when the best row
+        cannot be used (it would not close, or holds a triangle twice).
 
         tks: (triangle, local edge) inside the patch per side edge; line: the
         side's vertices.  Returns (w, chosen, total Q) where w are the new
@@ -107,12 +139,20 @@ class Grower:
         """
         T, NB, Q, OPP, used = self.T, self.NB, self.Q, self.OPP, self.used
         k = len(tks)
-        opts = []
-        for i in range(k):
-            ti, ki = tks[i]
+        if k == 1:
+            return self._extend1(tks[0], line[0], closed)
+        across = []
+        for ti, ki in tks:                  # cheap test first: the row's first triangles are free
             t = NB[3 * ti + ki]
             if t < 0 or used[t]:
                 return None
+            across.append(t)
+        opts = []
+        cost = back = None
+        backs = [None]
+        for i in range(k):
+            ti = tks[i][0]
+            t = across[i]
             b = 3 * t
             e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
             x = T[b + (e + 2) % 3]
@@ -134,27 +174,29 @@ class Grower:
                     here.append((y, x, t, t2, q) if fwd else (x, y, t, t2, q))
             if not here:
                 return None
+            # Two-state DP along the side: neighbouring cells share a new vertex.
+            if i == 0:
+                cost = [o[4] for o in here]
+            else:
+                prev = opts[-1]
+                ncost = []
+                nback = []
+                for o in here:
+                    best = INF
+                    arg = -1
+                    s = 0
+                    for p in prev:
+                        c = cost[s]
+                        if c < best and p[1] == o[0] and p[3] != o[2] and p[2] != o[3] and p[3] != o[3]:
+                            best = c
+                            arg = s
+                        s += 1
+                    ncost.append(best + o[4])
+                    nback.append(arg)
+                cost = ncost
+                backs.append(nback)
             opts.append(here)
-        # Two-state DP along the side: neighbouring cells share a new vertex.
-        cost = [o[4] for o in opts[0]]
-        back = [None]
-        for i in range(1, k):
-            prev = opts[i - 1]
-            ncost = []
-            nback = []
-            for o in opts[i]:
-                best = INF
-                arg = -1
-                for s in range(len(prev)):
-                    p = prev[s]
-                    c = cost[s]
-                    if c < best and p[1] == o[0] and p[3] != o[2] and p[2] != o[3] and p[3] != o[3]:
-                        best = c
-                        arg = s
-                ncost.append(best + o[4])
-                nback.append(arg)
-            cost = ncost
-            back.append(nback)
+        back = backs
         end = 0 if len(cost) == 1 or cost[0] <= cost[1] else 1
         total = cost[end]
         if total == INF:
@@ -167,32 +209,78 @@ class Grower:
                 s = back[i][s]
         w = [chosen[0][0]] + [c[1] for c in chosen]
         if closed and w[0] != w[-1]:
-            return None
+            return False
         tris = [c[2] for c in chosen] + [c[3] for c in chosen]
         if len(set(tris)) != len(tris):
-            return None
+            return False
         return w, chosen, total
+
+    def _extend1(self, tk, u, closed):
+        """extend() for a one-edge side: the better of the (at most) two cells."""
+        T, NB, Q, OPP, used = self.T, self.NB, self.Q, self.OPP, self.used
+        ti, ki = tk
+        t = NB[3 * ti + ki]
+        if t < 0 or used[t]:
+            return None
+        b = 3 * t
+        e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
+        x = T[b + (e + 2) % 3]
+        fwd = T[b + e] == u
+        best = None
+        e1 = b + (e + 1) % 3
+        q = Q[e1]
+        if q < INF:
+            t2 = NB[e1]
+            if not used[t2]:
+                y = OPP[e1]
+                best = (x, y, t, t2, q) if fwd else (y, x, t, t2, q)
+        e2 = b + (e + 2) % 3
+        q2 = Q[e2]
+        if q2 < INF and (best is None or q2 < best[4]):
+            t2 = NB[e2]
+            if not used[t2]:
+                y = OPP[e2]
+                best = (y, x, t, t2, q2) if fwd else (x, y, t, t2, q2)
+        if best is None:
+            return None
+        w = [best[0], best[1]]
+        if closed and w[0] != w[1]:
+            return False
+        return w, [best], best[4]
 
     def try_side(self, p: Growing, side, verts, cache):
         """(mean Q, w, chosen, wraps) for a new row across side, or None.
 
         cache[side] keeps the last row computed for an unchanged side; it is
-        reused while all its triangles are still free.
+        reused while all its triangles are still free.  BLOCKED there means
+        that no row can be laid across the side (extend() gave None), which
+        stays true while the side is unchanged.
         """
-        closed = p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]
+        closed = p.periodic[1] if side == TOP or side == BOTTOM else p.periodic[0]
         got = cache[side]
+        if got is BLOCKED:
+            return None
         if got is not None:
             used = self.used
-            if any(used[c[2]] or used[c[3]] for c in got[1]):
-                got = None
+            for c in got[1]:
+                if used[c[2]] or used[c[3]]:
+                    got = None
+                    break
         if got is None:
             got = self.extend(p.sides[side], p.line(side), closed)
-            if got is None:
+            if not got:
+                if got is None:
+                    cache[side] = BLOCKED
                 return None
             cache[side] = got
         w, chosen, total = got
         core = w[:-1] if closed else w
-        wraps = w == p.opposite(side) and (len(p.grid) if side in (TOP, BOTTOM) else len(p.grid[0])) >= 3
+        g = p.grid
+        if side == TOP or side == BOTTOM:
+            wraps = len(g) >= 3 and w == (g[-1] if side == TOP else g[0])
+        else:
+            col = len(g[0]) - 1 if side == LEFT else 0
+            wraps = len(g[0]) >= 3 and w[0] == g[0][col] and w == [row[col] for row in g]
         if not wraps and (len(set(core)) != len(core) or not verts.isdisjoint(core)):
             return None
         return total / len(chosen), w, chosen, wraps
@@ -205,16 +293,14 @@ class Grower:
             used[c[3]] = 1
         pairs = [(c[2], c[3]) for c in chosen]
         # Inner (triangle, edge) of the new far side and of the two new side ends.
-        far = []
-        for c in chosen:
-            t2 = c[3]
-            far.append((t2, _edge_index(T[3 * t2:3 * t2 + 3], c[0], c[1])))
+        far = [(c[3], _edge_k(T, c[3], c[0], c[1])) for c in chosen]
 
         def end_edge(i, c, wv):
             # edge line[i] - wv lies in t (if wv is t's apex) or in t2
-            t, t2 = c[2], c[3]
-            tri = t if wv in T[3 * t:3 * t + 3] else t2
-            return tri, _edge_index(T[3 * tri:3 * tri + 3], line[i], wv)
+            t = c[2]
+            b = 3 * t
+            tri = t if wv == T[b] or wv == T[b + 1] or wv == T[b + 2] else c[3]
+            return tri, _edge_k(T, tri, line[i], wv)
 
         first = end_edge(0, chosen[0], w[0])
         last = end_edge(len(line) - 1, chosen[-1], w[-1])
@@ -304,9 +390,7 @@ def grow_all(topo: Topology, cand: Candidates):
     """(grower, growing patches): a patch from every free quad, best quad first."""
     g = Grower(topo, cand)
     used = g.used
-    T0 = cand.t[:, 0].tolist()
-    T1 = cand.t[:, 1].tolist()
-    corners = cand.corners.ravel().tolist()
+    T0, T1, corners = g.lists
     grown = []
     for r in range(len(T0)):
         a, b = T0[r], T1[r]
@@ -317,9 +401,27 @@ def grow_all(topo: Topology, cand: Candidates):
 
 
 def to_patches(grown: List[Growing], rep: np.ndarray) -> List[Patch]:
-    return [Patch(grid=rep[np.array(p.grid, dtype=np.int64)],
-                  triangles=np.array(p.cells, dtype=np.int64).reshape(-1),
-                  periodic=(p.periodic[0], p.periodic[1])) for p in grown]
+    # One array conversion for all patches (most are small, and numpy's
+    # per-call overhead would dominate them); each patch gets its own copy.
+    verts, tris = [], []
+    for p in grown:
+        for row in p.grid:
+            verts.extend(row)
+        for row in p.cells:
+            for c in row:
+                tris.extend(c)
+    allv = rep[np.array(verts, dtype=np.int64)]
+    allt = np.array(tris, dtype=np.int64)
+    out = []
+    i = j = 0
+    for p in grown:
+        r, c = len(p.grid), len(p.grid[0])
+        n = 2 * (r - 1) * (c - 1)
+        out.append(Patch(grid=allv[i:i + r * c].reshape(r, c).copy(), triangles=allt[j:j + n].copy(),
+                         periodic=(p.periodic[0], p.periodic[1])))
+        i += r * c
+        j += n
+    return out
 
 
 def direct_patches(topo: Topology, cand: Candidates) -> List[Patch]:
