@@ -62,7 +62,7 @@ def test_round_net_keeps_sides_and_vertices_and_moves_the_surface_by_a_few_coars
         assert su is not None and sv is not None
         free = np.zeros(P.shape[:2], bool)
         free[1:-1, 1:-1] = True
-        free[np.ix_(su[1], sv[1])] = False
+        free[np.ix_(su[2], sv[2])] = False
         assert np.all(np.abs(Q[free] / coarse - np.round(Q[free] / coarse)) < 1e-6)
         coarse_poles += int(free.sum())
         # still through every grid vertex, to the fine rounding's 0.87 q
@@ -82,3 +82,27 @@ def test_nets_it_cannot_pin_down_are_rounded_fine_throughout():
         assert net.uperiodic or net.vperiodic
         r = NR.round_net(net, V[g], 1e-10, 1e-6)
         assert np.array_equal(r.poles, np.round(net.poles / 1e-10) * 1e-10)
+
+
+def test_banded_and_dense_solves_agree_and_big_patches_take_the_banded_one(monkeypatch):
+    dec = H.sheet(m=6, n=80, blocks=((0, 6, 0, 80),), height=lambda x, y: 0.5 * np.sin(0.3 * x) * np.cos(0.5 * y))
+    (g, net, V), = list(_patch_nets(dec))
+    assert len(net.vmults) - 1 > NR.DENSE_KNOTS >= len(net.umults) - 1
+    NR._SYSTEMS.clear()
+    mixed = NR.round_net(net, V[g], 1e-10, 1e-6)
+    monkeypatch.setattr(NR, "DENSE_KNOTS", 0)
+    NR._SYSTEMS.clear()
+    banded = NR.round_net(net, V[g], 1e-10, 1e-6)
+    NR._SYSTEMS.clear()
+    assert np.abs(mixed.poles - banded.poles).max() <= 1e-10 * 1.01
+    assert not np.array_equal(mixed.poles, np.round(net.poles / 1e-10) * 1e-10)  # coarse rounding did apply
+    m, n = g.shape[0] - 1, g.shape[1] - 1
+    uu, vv = np.meshgrid(np.arange(m + 1.0), np.arange(n + 1.0), indexing="ij")
+    for r in (mixed, banded):
+        assert np.abs(evaluate_net(r, uu, vv) - V[g]).max() <= 0.87e-10 + 1e-13
+
+
+def test_knot_sequences_that_are_not_clamped_cubic_have_no_central_system():
+    for mults in [(3, 3, 3), (4, 4, 4), (2, 2), (4,), (4, 0, 4)]:
+        assert NR._central(mults) is None
+    assert NR._central((4, 4)) is not None

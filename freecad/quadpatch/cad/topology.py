@@ -22,6 +22,7 @@ import numpy as np
 from ..core.model import Decomposition, MeshError
 from .breptext import TOL, BrepText, pole_quantum
 from .netround import coarse_quantum, round_net
+from .netround import prepare as prepare_netround
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_net
 from .splines import bezier_to_bspline, mults_for
@@ -312,6 +313,9 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     bt = BrepText(tol=tol, quantum=pole_quantum(diag, tol) if degree == 3 else 0.0)
     surf_of_face = [0] * n_faces
     coarse = coarse_quantum(diag, bt.quantum)
+    if coarse > 0:
+        prepare_netround([m for net in nets if net.degree == 3 and not (net.uperiodic or net.vperiodic)
+                          for m in (net.umults, net.vmults)])
     for f, net in enumerate(nets):
         if coarse > 0:
             nets[f] = net = round_net(net, V[np.asarray(patches[f].grid, dtype=np.int64)], bt.quantum, coarse)
