@@ -28,6 +28,7 @@ from typing import List
 
 import numpy as np
 
+from .augment import augment, merge_strips
 from .direct import BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, grow_all, to_patches
 from .model import Patch
 from .quality import Candidates
@@ -262,4 +263,6 @@ def improved_patches(topo: Topology, cand: Candidates, price: float = LEFTOVER_P
     g, grown = grow_all(topo, cand)
     if zone_quads >= 1:
         grown = repack_zones(g, topo, cand, grown, price, zone_quads)
+        # Leftover triangles covered through strips, then strips joined end to end.
+        grown = merge_strips(g, augment(g, grown, allow_new=price * 2 > 1))
     return to_patches(grown, topo.rep)
