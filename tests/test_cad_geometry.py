@@ -204,3 +204,20 @@ def test_edges_beside_leftover_triangles_stay_on_their_chord_when_they_continue_
         assert np.allclose(p, a + s[:, None] * (b - a), atol=1e-14)   # on the line
         assert np.all((s > 0) & (s < 1))                              # and between its ends
     assert not e.linear[uneven].any()
+
+
+@pytest.mark.parametrize("maker", [lambda: H.sheet(), lambda: H.cube(k=5, sphere=True, split=True),
+                                   lambda: H.cube(k=6, sphere=True, split=False), lambda: H.torus(m=12, n=6)])
+def test_nets_computed_together_are_bit_identical_to_nets_computed_alone(maker):
+    """patch_nets batches patches by their grid sizes; no net may depend on the company it is computed in."""
+    from freecad.quadpatch.cad.patchsurface import patch_nets
+    dec = maker()
+    grids = [(p.grid, p.periodic) for p in dec.patches]
+    for scale in (1.0, 0.7):
+        e = build_mesh_edges(dec.vertices, dec.triangles, dec.leftover_triangles, grids=grids, handle_scale=scale)
+        together = patch_nets([p.grid for p in dec.patches], dec.vertices, e, periodic=[p.periodic for p in dec.patches],
+                              scale=scale)
+        for p, net in zip(dec.patches, together):
+            alone = patch_net(p.grid, dec.vertices, e, periodic=p.periodic, scale=scale)
+            assert net.poles.tobytes() == alone.poles.tobytes() and net.poles.shape == alone.poles.shape
+            assert (net.umults, net.vmults) == (alone.umults, alone.vmults)

@@ -159,3 +159,24 @@ def test_pole_quantum_keeps_vertices_within_1e_9_of_the_diagonal_and_edges_withi
     assert 0.87 * q <= 1e-9 * diag and 2 * 0.87 * q <= tol / 50
     assert q * 10 > min(5e-10 * diag, tol / 100) * 0.999   # the coarsest power of ten that does
     assert pole_quantum(0.0) == 0.0
+
+
+def test_many_splines_at_once_give_the_same_bits_as_one_at_a_time():
+    """hermite_bezier_lines / bezier_to_bspline_lines pad and batch; the numbers must not change at all."""
+    rng = np.random.default_rng(17)
+    for k in range(1, 9):
+        L = 40
+        cont = rng.integers(0, 3, size=(L, k - 1))
+        cont[:5] = 2                                   # some all-C2, some without any C2 knot
+        cont[5:10] = rng.integers(0, 2, size=(5, k - 1))
+        X, d_out, d_in = (rng.normal(size=(L, k + 1, 3)) for _ in range(3))
+        X[10:12] = 0.0                                  # signed zeros must survive too
+        d_out[10:12] = -0.0
+        B = S.hermite_bezier_lines(X, d_out, d_in, cont)
+        for i in range(L):
+            assert B[i].tobytes() == S.hermite_bezier(X[i], d_out[i], d_in[i], cont[i]).tobytes()
+        mults = [S.mults_for(c) for c in cont]
+        P = S.bezier_to_bspline_lines(B, mults, [1] * L)
+        for i in range(L):
+            one = S.bezier_to_bspline(B[i], mults[i])
+            assert P[i, :len(one)].tobytes() == one.tobytes()

@@ -5,7 +5,7 @@ knots 0..m in u (grid rows) and 0..n in v (grid columns), through every grid
 vertex.  Its four sides are made of the canonical curves of their mesh edges
 (see :mod:`edgecurves`), so neighbouring faces share their boundaries.
 
-Degree 3 (:func:`_spline_net`): the surface is a tensor-product interpolating
+Degree 3 (:func:`_spline_nets`): the surface is a tensor-product interpolating
 spline, C2 across every knot line whose two ends are C2 on the patch's sides,
 C1 or C0 where a side is; a knot of continuity c has multiplicity 3 - c, so a
 smooth patch has about one pole per grid vertex (plus one ring), which is
@@ -28,7 +28,8 @@ from typing import List
 import numpy as np
 
 from .edgecurves import MeshEdges
-from .splines import C1, bezier_to_bspline, bspline_to_bezier, hermite_bezier, mults_for
+from .splines import (C1, bezier_to_bspline, bezier_to_bspline_lines, bspline_to_bezier, hermite_bezier_lines,
+                      mults_for)
 
 
 @dataclass
@@ -44,95 +45,153 @@ class SurfaceNet:
     bezier: np.ndarray = None  # the full (3m+1) x (3n+1) Bezier net where it was built that way
 
 
-def _side_bezier(seq, V, edges: MeshEdges):
-    """(3L+1, 3) Bezier net of the canonical curves along the vertex sequence seq."""
-    ctrl = edges.controls(seq[:-1], seq[1:])
-    B = np.empty((3 * (len(seq) - 1) + 1, 3))
-    B[0::3] = V[seq]
-    B[1::3] = ctrl[:, 0]
-    B[2::3] = ctrl[:, 1]
+def _side_beziers(seqs, V, edges: MeshEdges):
+    """(P, 3L+1, 3) Bezier nets of the canonical curves along the vertex sequences seqs (P, L+1)."""
+    ctrl = edges.controls(seqs[:, :-1], seqs[:, 1:])
+    B = np.empty((seqs.shape[0], 3 * (seqs.shape[1] - 1) + 1, 3))
+    B[:, 0::3] = V[seqs]
+    B[:, 1::3] = ctrl[:, :, 0]
+    B[:, 2::3] = ctrl[:, :, 1]
     return B
 
 
-def _side_continuity(seq, edges: MeshEdges):
-    if len(seq) < 3:
-        return np.zeros(0, np.int64)
-    return edges.continuity(seq[:-2], seq[1:-1], seq[2:])
+def _side_continuities(seqs, edges: MeshEdges):
+    """(P, L-1) continuity at the inner vertices of the vertex sequences seqs (P, L+1)."""
+    if seqs.shape[1] < 3:
+        return np.zeros((seqs.shape[0], 0), np.int64)
+    return edges.continuity(seqs[:, :-2], seqs[:, 1:-1], seqs[:, 2:])
 
 
 def _estimates(X, cont, scale):
-    """Derivative estimates leaving (d_out) and arriving at (d_in) each knot of X (axis 0).
+    """Derivative estimates leaving (d_out) and arriving at (d_in) each knot of the lines X (L, k+1, 3).
 
     Finite differences of the data in the uniform parametrisation: central at
-    C1 knots, one-sided (three points where there are) at the ends and at C0
-    knots.
+    C1 knots (cont: (L, k-1)), one-sided (three points where there are) at
+    the ends and at C0 knots.
     """
-    k = X.shape[0] - 1
+    k = X.shape[1] - 1
     fwd = np.zeros_like(X)
     bwd = np.zeros_like(X)
-    fwd[:-1] = X[1:] - X[:-1]
-    bwd[1:] = X[1:] - X[:-1]
+    fwd[:, :-1] = X[:, 1:] - X[:, :-1]
+    bwd[:, 1:] = X[:, 1:] - X[:, :-1]
     if k >= 2:
-        fwd[:-2] = (-3.0 * X[:-2] + 4.0 * X[1:-1] - X[2:]) / 2.0
-        bwd[2:] = (3.0 * X[2:] - 4.0 * X[1:-1] + X[:-2]) / 2.0
-    if k >= 2:
-        c1 = np.flatnonzero(np.asarray(cont) == C1)
-        fwd[c1 + 1] = (X[c1 + 2] - X[c1]) / 2.0          # central differences at C1 knots
+        fwd[:, :-2] = (-3.0 * X[:, :-2] + 4.0 * X[:, 1:-1] - X[:, 2:]) / 2.0
+        bwd[:, 2:] = (3.0 * X[:, 2:] - 4.0 * X[:, 1:-1] + X[:, :-2]) / 2.0
+        c1 = (np.asarray(cont) == C1)[:, :, None]
+        fwd[:, 1:-1] = np.where(c1, (X[:, 2:] - X[:, :-2]) / 2.0, fwd[:, 1:-1])   # central at C1 knots
     return fwd * scale, bwd * scale
 
 
 def _bezier_derivatives(B):
-    """(d_out, d_in) of a Bezier-stitched cubic (axis 0) at its knots."""
-    k = (B.shape[0] - 1) // 3
-    d_out = np.zeros((k + 1,) + B.shape[1:])
+    """(d_out, d_in) of Bezier-stitched cubics (P, 3k+1, 3) at their knots."""
+    k = (B.shape[1] - 1) // 3
+    d_out = np.zeros((B.shape[0], k + 1) + B.shape[2:])
     d_in = np.zeros_like(d_out)
-    d_out[:-1] = 3.0 * (B[1::3] - B[0:-1:3])
-    d_in[1:] = 3.0 * (B[3::3] - B[2::3])
+    d_out[:, :-1] = 3.0 * (B[:, 1::3] - B[:, 0:-1:3])
+    d_in[:, 1:] = 3.0 * (B[:, 3::3] - B[:, 2::3])
     return d_out, d_in
 
 
-def _interpolate_axis(X, cont, first, last, scale):
-    """Bezier net along axis 0 through X, matching the exact curves first (X[:, 0]) and last (X[:, -1]).
+def _interpolate_lines(X, cont, first, last, counts, scale):
+    """Bezier nets along axis 1 of the lines X (L, k+1, 3), in groups of counts[p] consecutive lines.
 
-    The derivatives the spline does not solve for are the data's finite
-    differences plus a correction blended linearly across axis 1 so that at
-    both ends they are the exact curves' own: the result's first and last
-    columns are then those curves.
+    Group p is one patch: its lines are its grid lines across one direction,
+    in order, with continuity cont[p]; its first and last lines must become
+    the exact curves first[p] and last[p] (P, 3k+1, 3).  The derivatives the
+    spline does not solve for are the data's finite differences plus a
+    correction blended linearly across the group so that at both ends they
+    are the exact curves' own: the group's first and last lines are then
+    those curves.
     """
+    counts = np.asarray(counts, dtype=np.int64)
+    pat = np.repeat(np.arange(len(counts)), counts)
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    stop = start + counts - 1
+    w = ((np.arange(len(pat)) - start[pat]) / (counts[pat] - 1))[:, None, None]
+    cont = np.asarray(cont, dtype=np.int64)[pat]
     d_out, d_in = _estimates(X, cont, scale)
     f_out, f_in = _bezier_derivatives(first)
     l_out, l_in = _bezier_derivatives(last)
-    cols = X.shape[1]
-    w = (np.arange(cols) / (cols - 1))[None, :, None]
-    d_out = d_out + (1 - w) * (f_out - d_out[:, 0])[:, None] + w * (l_out - d_out[:, -1])[:, None]
-    d_in = d_in + (1 - w) * (f_in - d_in[:, 0])[:, None] + w * (l_in - d_in[:, -1])[:, None]
-    B = hermite_bezier(X, d_out, d_in, cont, axis=0)
-    B[:, 0] = first
-    B[:, -1] = last
+    d_out = d_out + (1 - w) * (f_out - d_out[start])[pat] + w * (l_out - d_out[stop])[pat]
+    d_in = d_in + (1 - w) * (f_in - d_in[start])[pat] + w * (l_in - d_in[stop])[pat]
+    B = hermite_bezier_lines(X, d_out, d_in, cont)
+    B[start] = first
+    B[stop] = last
     return B
 
 
-def _spline_net(g, V, edges: MeshEdges, scale=1.0) -> SurfaceNet:
-    """Degree-3 tensor-product spline through the grid with the canonical sides (module docstring)."""
-    m, n = g.shape[0] - 1, g.shape[1] - 1
-    s_v0 = _side_bezier(g[:, 0], V, edges)      # v = 0, along u
-    s_vn = _side_bezier(g[:, n], V, edges)
-    s_u0 = _side_bezier(g[0, :], V, edges)      # u = 0, along v
-    s_um = _side_bezier(g[m, :], V, edges)
-    cu = np.minimum(_side_continuity(g[:, 0], edges), _side_continuity(g[:, n], edges))
-    cv = np.minimum(_side_continuity(g[0, :], edges), _side_continuity(g[m, :], edges))
-    D = V[g]
-    rows = _interpolate_axis(D, cu, s_v0, s_vn, scale)                                # (3m+1, n+1, 3)
-    B = _interpolate_axis(np.swapaxes(rows, 0, 1), cv, s_u0, s_um, scale)             # (3n+1, 3m+1, 3)
-    B = np.ascontiguousarray(np.swapaxes(B, 0, 1))
-    umults = mults_for(cu)
-    vmults = mults_for(cv)
-    P = bezier_to_bspline(bezier_to_bspline(B, umults, axis=0), vmults, axis=1)
-    return SurfaceNet(
-        degree=3, poles=P, umults=umults, vmults=vmults,
-        uknots=[float(i) for i in range(m + 1)], vknots=[float(j) for j in range(n + 1)],
-        uperiodic=False, vperiodic=False, bezier=B,
-    )
+def _groups(sizes):
+    """(size, indices) for every distinct value in sizes, indices in increasing order."""
+    sizes = np.asarray(sizes)
+    return [(int(s), np.flatnonzero(sizes == s)) for s in np.unique(sizes)]
+
+
+def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
+    """Degree-3 tensor-product splines through the grids gs with the canonical sides (module docstring).
+
+    All patches at once: the splines along u are solved for every patch with
+    as many rows (m) together, those along v for every patch with as many
+    columns (n); each line sees the operations it would alone.
+    """
+    count = len(gs)
+    ms = [g.shape[0] - 1 for g in gs]
+    ns = [g.shape[1] - 1 for g in gs]
+    cu = [None] * count
+    cv = [None] * count
+    rows = [None] * count          # (3m+1, n+1, 3): the splines along u through every grid column
+    for m, idx in _groups(ms):
+        G = [gs[i] for i in idx]
+        s_v0 = np.stack([g[:, 0] for g in G])           # v = 0, along u
+        s_vn = np.stack([g[:, -1] for g in G])
+        c = np.minimum(_side_continuities(s_v0, edges), _side_continuities(s_vn, edges))
+        lines = np.concatenate([g.T for g in G])        # (sum of n+1, m+1)
+        counts = [g.shape[1] for g in G]
+        B = _interpolate_lines(V[lines], c, _side_beziers(s_v0, V, edges), _side_beziers(s_vn, V, edges),
+                               counts, scale)
+        o = 0
+        for t, i in enumerate(idx):
+            rows[i] = np.swapaxes(B[o:o + counts[t]], 0, 1)
+            cu[i] = c[t]
+            o += counts[t]
+    bez = [None] * count           # (3m+1, 3n+1, 3): the full Bezier net
+    for n, idx in _groups(ns):
+        G = [gs[i] for i in idx]
+        s_u0 = np.stack([g[0, :] for g in G])           # u = 0, along v
+        s_um = np.stack([g[-1, :] for g in G])
+        c = np.minimum(_side_continuities(s_u0, edges), _side_continuities(s_um, edges))
+        counts = [3 * ms[i] + 1 for i in idx]
+        B = _interpolate_lines(np.concatenate([rows[i] for i in idx]), c, _side_beziers(s_u0, V, edges),
+                               _side_beziers(s_um, V, edges), counts, scale)
+        o = 0
+        for t, i in enumerate(idx):
+            bez[i] = B[o:o + counts[t]]
+            cv[i] = c[t]
+            o += counts[t]
+    umults = [mults_for(c) for c in cu]
+    vmults = [mults_for(c) for c in cv]
+    half = [None] * count          # (poles along u, 3n+1, 3)
+    for m, idx in _groups(ms):
+        counts = [3 * ns[i] + 1 for i in idx]
+        P = bezier_to_bspline_lines(np.concatenate([np.swapaxes(bez[i], 0, 1) for i in idx]),
+                                    [umults[i] for i in idx], counts)
+        o = 0
+        for t, i in enumerate(idx):
+            half[i] = np.swapaxes(P[o:o + counts[t], :sum(umults[i]) - 4], 0, 1)
+            o += counts[t]
+    nets = [None] * count
+    for n, idx in _groups(ns):
+        counts = [half[i].shape[0] for i in idx]
+        P = bezier_to_bspline_lines(np.concatenate([half[i] for i in idx]), [vmults[i] for i in idx], counts)
+        o = 0
+        for t, i in enumerate(idx):
+            nets[i] = SurfaceNet(
+                degree=3, poles=np.ascontiguousarray(P[o:o + counts[t], :sum(vmults[i]) - 4]),
+                umults=umults[i], vmults=vmults[i],
+                uknots=[float(j) for j in range(ms[i] + 1)], vknots=[float(j) for j in range(ns[i] + 1)],
+                uperiodic=False, vperiodic=False, bezier=bez[i],
+            )
+            o += counts[t]
+    return nets
 
 
 def _mults(cells, degree, periodic):
@@ -142,15 +201,32 @@ def _mults(cells, degree, periodic):
 
 
 def patch_net(grid, vertices, edges: MeshEdges, degree=3, periodic=(False, False), scale=1.0) -> SurfaceNet:
-    """The control net of one patch (see the module docstring).
+    """The control net of one patch (see the module docstring and :func:`patch_nets`)."""
+    return patch_nets([grid], vertices, edges, degree, [periodic], scale)[0]
 
+
+def patch_nets(grids, vertices, edges: MeshEdges, degree=3, periodic=None, scale=1.0) -> List[SurfaceNet]:
+    """The control nets of many patches (see the module docstring), computed together.
+
+    periodic: one (u, v) pair per grid (default: none periodic).
     scale: multiplies the interior derivative estimates (the volume fit's
     handle_scale, so that the interior follows the shortened side handles).
+    Each net is the same, bit for bit, whichever patches it is computed with.
     """
-    g = np.asarray(grid, dtype=np.int64)
-    if degree == 3 and not (periodic[0] or periodic[1]):
-        return _spline_net(g, vertices, edges, scale)
-    return _cell_net(g, vertices, edges, degree, periodic)
+    gs = [np.asarray(g, dtype=np.int64) for g in grids]
+    periodic = [(False, False)] * len(gs) if periodic is None else list(periodic)
+    V = np.asarray(vertices, dtype=np.float64)
+    nets = [None] * len(gs)
+    spline = []
+    for i, (g, per) in enumerate(zip(gs, periodic)):
+        if degree == 3 and not (per[0] or per[1]):
+            spline.append(i)
+        else:
+            nets[i] = _cell_net(g, V, edges, degree, per)
+    if spline:
+        for i, net in zip(spline, _spline_nets([gs[i] for i in spline], V, edges, scale)):
+            nets[i] = net
+    return nets
 
 
 def _cell_net(g, V, edges: MeshEdges, degree, periodic) -> SurfaceNet:

@@ -189,3 +189,80 @@ def _insert(Q, t, u):
     new[r + 1:] = Q[r:]
     t2 = np.insert(t, r + 1, u)
     return new, list(t2)
+
+
+def hermite_bezier_lines(X, d_out, d_in, cont) -> np.ndarray:
+    """:func:`hermite_bezier` of many splines at once, each with its own continuity: the same numbers, bit for bit.
+
+    X, d_out, d_in: (L, k+1, ...) -- L splines of k spans along axis 1;
+    cont: (L, k-1).  Returns (L, 3k+1, ...).
+
+    Why the same bits: every spline sees the very operations hermite_bezier
+    applies to it alone.  Its C2 knots are packed to the front of the
+    tridiagonal system (as hermite_bezier packs them); shorter systems are
+    padded at the end with rows 4 x = 0 coupled to nothing, which the forward
+    sweep reaches only after the real rows and the backward sweep leaves them
+    with x = 0.0, so the real rows get ``d - 0.0 * 0.0 = d`` there.
+    """
+    X = np.asarray(X, dtype=np.float64)
+    d_out = np.array(d_out, dtype=np.float64, copy=True)
+    d_in = np.array(d_in, dtype=np.float64, copy=True)
+    L = X.shape[0]
+    k = X.shape[1] - 1
+    tail = (None,) * (X.ndim - 2)
+    if k >= 2:
+        cont = np.asarray(cont, dtype=np.int64).reshape(L, k - 1)
+        c1 = (cont == C1)[(slice(None), slice(None)) + tail]
+        d_in[:, 1:-1] = np.where(c1, d_out[:, 1:-1], d_in[:, 1:-1])
+        is_c2 = np.zeros((L, k + 1), bool)
+        is_c2[:, 1:-1] = cont == C2
+        n_unk = is_c2.sum(axis=1)
+        U = int(n_unk.max()) if L else 0
+        if U:
+            real = np.arange(U)[None, :] < n_unk[:, None]
+            unk = np.where(real, np.argsort(~is_c2, axis=1, kind="stable")[:, :U], 1)
+            li = np.arange(L)[:, None]
+            left_c2 = is_c2[li, unk - 1] & real
+            right_c2 = is_c2[li, unk + 1] & real
+            rhs = 3.0 * (X[li, unk + 1] - X[li, unk - 1])
+            rhs -= np.where(left_c2[(slice(None), slice(None)) + tail], 0.0, d_out[li, unk - 1])
+            rhs -= np.where(right_c2[(slice(None), slice(None)) + tail], 0.0, d_in[li, unk + 1])
+            rhs[~real] = 0.0
+            sol = thomas(left_c2.T.astype(np.float64), np.full((U, L), 4.0), right_c2.T.astype(np.float64),
+                         np.swapaxes(rhs, 0, 1))
+            sol = np.swapaxes(sol, 0, 1)[real]
+            rl, ru = np.nonzero(real)
+            d_out[rl, unk[rl, ru]] = sol
+            d_in[rl, unk[rl, ru]] = sol
+    B = np.empty((L, 3 * k + 1) + X.shape[2:])
+    B[:, 0::3] = X
+    B[:, 1::3] = X[:, :-1] + d_out[:, :-1] / 3.0
+    B[:, 2::3] = X[:, 1:] - d_in[:, 1:] / 3.0
+    return B
+
+
+def bezier_to_bspline_lines(B, mults, counts):
+    """:func:`bezier_to_bspline` of many curves at once (the same numbers, bit for bit).
+
+    B: (L, 3k+1, ...) Bezier nets along axis 1, in groups of consecutive lines:
+    group g has counts[g] lines, all with multiplicities mults[g].  Returns
+    (L, N, ...) poles, N the largest pole count; group g's lines have
+    sum(mults[g]) - 4 poles, the rest of their row is padding (zeros).
+    """
+    B = np.asarray(B, dtype=np.float64)
+    L = B.shape[0]
+    tables = [_blossom_weights(tuple(int(x) for x in m)) for m in mults]
+    N = max((len(r) for r, _ in tables), default=0)
+    rows = np.zeros((L, N, 4), np.int64)
+    W = np.zeros((L, N, 4))
+    o = 0
+    for (r, w), c in zip(tables, counts):
+        rows[o:o + c, :len(r)] = r
+        W[o:o + c, :len(r)] = w
+        o += c
+    li = np.arange(L)[:, None]
+    ex = (slice(None), slice(None)) + (None,) * (B.ndim - 2)
+    P = W[:, :, 0][ex] * B[li, rows[:, :, 0]]
+    for c in range(1, 4):
+        P = P + W[:, :, c][ex] * B[li, rows[:, :, c]]
+    return P

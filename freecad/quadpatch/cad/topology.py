@@ -22,7 +22,7 @@ import numpy as np
 from ..core.model import Decomposition, MeshError
 from .breptext import TOL, BrepText, pole_quantum
 from .edgecurves import MeshEdges, build_mesh_edges
-from .patchsurface import SurfaceNet, net_flux_volume, patch_net
+from .patchsurface import SurfaceNet, net_flux_volume, patch_nets
 from .splines import bezier_to_bspline, mults_for
 
 
@@ -134,7 +134,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]) if len(T) else np.zeros((0, 3))
 
     patches = list(dec.patches)
-    nets = [patch_net(p.grid, V, edges, degree, p.periodic, scale=handle_scale) for p in patches]
+    nets = patch_nets([p.grid for p in patches], V, edges, degree, [p.periodic for p in patches], scale=handle_scale)
 
     skipped: List[int] = []
     tri_faces = np.zeros(0, np.int64)
