@@ -221,3 +221,17 @@ def test_nets_computed_together_are_bit_identical_to_nets_computed_alone(maker):
             alone = patch_net(p.grid, dec.vertices, e, periodic=p.periodic, scale=scale)
             assert net.poles.tobytes() == alone.poles.tobytes() and net.poles.shape == alone.poles.shape
             assert (net.umults, net.vmults) == (alone.umults, alone.vmults)
+
+
+@pytest.mark.parametrize("maker", [H.sheet, lambda: H.cube(k=5, sphere=True), H.torus, H.two_components])
+def test_segments_matched_in_numpy_are_those_of_the_walk(maker, monkeypatch):
+    """assemble() matches side pieces into segments in numpy; the one-piece-at-a-time walk is the reference."""
+    import freecad.quadpatch.cad.topology as topo
+    for degree in (1, 3):
+        fast = assemble(maker(), degree=degree)
+        with monkeypatch.context() as mp:
+            mp.setattr(topo, "_pieces", lambda *a: None)
+            walked = assemble(maker(), degree=degree)
+        assert fast.text == walked.text and fast.face_patch == walked.face_patch
+        assert (fast.segments, fast.free_segments, fast.free_mesh_edges) == \
+            (walked.segments, walked.free_segments, walked.free_mesh_edges)

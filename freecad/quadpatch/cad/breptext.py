@@ -14,6 +14,7 @@ the shapes that use them and referenced as ``N - position + 1``.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import List, Sequence, Tuple
 
 import numpy as np
@@ -40,25 +41,45 @@ def pole_quantum(diagonal: float, tol: float = TOL) -> float:
     return float(10.0 ** np.floor(np.log10(bound)))
 
 
-def _nums(a) -> str:
-    return " ".join(map(repr, np.asarray(a, dtype=np.float64).ravel().tolist()))
-
-
-def _knots(knots, mults) -> str:
+@lru_cache(maxsize=65536)
+def _knots_text(knots: tuple, mults: tuple) -> str:
     return " ".join(f"{float(k)!r} {int(m)}" for k, m in zip(knots, mults))
 
 
+def _knots(knots, mults) -> str:
+    return _knots_text(tuple(knots), tuple(mults))
+
+
 class BrepText:
-    """Accumulates geometry and topology; :meth:`text` returns the file content."""
+    """Accumulates geometry and topology; :meth:`text` returns the file content.
+
+    The numbers are written by :meth:`text`, all at once: each record keeps
+    the text around its numbers and where they are in one stream of doubles,
+    and the whole stream (~700k doubles for the bunny) goes through one
+    ``repr`` pass (the shortest text that reads back as the same double)
+    instead of one call per record.  The ``*_many`` methods add many records
+    of one kind from one array.
+    """
 
     def __init__(self, tol: float = TOL, quantum: float = 0.0):
         """quantum: 3D poles are rounded to multiples of it (0: written exactly), see pole_quantum."""
         self.tol = float(tol)
         self.quantum = float(quantum)
-        self.curves3d: List[str] = []
-        self.curves2d: List[str] = []
-        self.surfaces: List[str] = []
+        # records: (text before, first number, end of numbers, text after)
+        self.curves3d: List[tuple] = []
+        self.curves2d: List[tuple] = []
+        self.surfaces: List[tuple] = []
         self.shapes = {k: [] for k in _KINDS}
+        self._arrays: List[np.ndarray] = []
+        self._size = 0
+
+    def _num(self, a) -> Tuple[int, int]:
+        """Queue the numbers of ``a`` (any shape, C order); returns their (start, end) in the stream."""
+        a = np.asarray(a, dtype=np.float64).ravel()
+        self._arrays.append(a)
+        start = self._size
+        self._size += len(a)
+        return start, self._size
 
     # ---- geometry (indices are 1-based, as in the format) -------------------
     def _rounded(self, P):
@@ -69,35 +90,52 @@ class BrepText:
 
     def bspline_curve(self, degree: int, poles, knots, mults) -> int:
         poles = self._rounded(poles)
-        self.curves3d.append(
-            f"7 0 0  {degree} {len(poles)} {len(knots)}  {_nums(poles)}\n {_knots(knots, mults)}\n"
-        )
+        self.curves3d.append((f"7 0 0  {degree} {len(poles)} {len(knots)}  ", *self._num(poles),
+                              f"\n {_knots(knots, mults)}\n"))
         return len(self.curves3d)
+
+    def bspline_curves_many(self, degrees, poles, counts, mults) -> int:
+        """Curves whose poles are consecutive rows of ``poles`` (counts[i] rows each), knots 0, 1, ...
+
+        Returns the index of the first; the others follow.
+        """
+        start, _ = self._num(self._rounded(poles))
+        first = len(self.curves3d) + 1
+        add = self.curves3d.append
+        for d, c, m in zip(degrees, counts, mults):
+            add((f"7 0 0  {d} {c} {len(m)}  ", start, start + 3 * c, f"\n {_knots(range(len(m)), m)}\n"))
+            start += 3 * c
+        return first
 
     def line2d(self, origin, direction) -> int:
         """A 2D line; ``direction`` must already be a unit vector (OCC normalises it)."""
-        self.curves2d.append(f"1 {_nums(origin)} {_nums(direction)}\n")
+        (ox, oy), (dx, dy) = origin, direction
+        self.curves2d.append((f"1 {float(ox)!r} {float(oy)!r} {float(dx)!r} {float(dy)!r}\n", 0, 0, ""))
         return len(self.curves2d)
 
     def bspline_curve2d(self, degree: int, poles, knots, mults) -> int:
         poles = np.asarray(poles, dtype=np.float64)
-        self.curves2d.append(
-            f"7 0 0  {degree} {len(poles)} {len(knots)}  {_nums(poles)}\n {_knots(knots, mults)}\n"
-        )
+        self.curves2d.append((f"7 0 0  {degree} {len(poles)} {len(knots)}  ", *self._num(poles),
+                              f"\n {_knots(knots, mults)}\n"))
         return len(self.curves2d)
 
     def bspline_surface(self, net) -> int:
         P = self._rounded(net.poles)
-        self.surfaces.append(
+        self.surfaces.append((
             f"9 0 0 {int(net.uperiodic)} {int(net.vperiodic)} {net.degree} {net.degree} "
-            f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  {_nums(P)}\n"
-            f"{_knots(net.uknots, net.umults)}\n{_knots(net.vknots, net.vmults)}\n"
-        )
+            f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  ", *self._num(P),
+            f"\n{_knots(net.uknots, net.umults)}\n{_knots(net.vknots, net.vmults)}\n"))
         return len(self.surfaces)
 
     def plane(self, origin, normal, xdir, ydir) -> int:
-        self.surfaces.append(f"1 {_nums(origin)} {_nums(normal)} {_nums(xdir)} {_nums(ydir)}\n")
-        return len(self.surfaces)
+        return self.planes_many(*(np.asarray(x, dtype=np.float64)[None] for x in (origin, normal, xdir, ydir)))
+
+    def planes_many(self, origins, normals, xdirs, ydirs) -> int:
+        """One plane per row of the (K, 3) arrays; returns the index of the first."""
+        start, _ = self._num(np.concatenate([origins, normals, xdirs, ydirs], axis=1))
+        first = len(self.surfaces) + 1
+        self.surfaces.extend(("1 ", start + 12 * i, start + 12 * i + 12, "\n") for i in range(len(origins)))
+        return first
 
     # ---- topology (handles are (kind, 0-based index)) -----------------------
     def _add(self, kind, data) -> Tuple[str, int]:
@@ -105,7 +143,7 @@ class BrepText:
         return kind, len(self.shapes[kind]) - 1
 
     def vertex(self, xyz):
-        return self._add("Ve", _nums(xyz))
+        return self._add("Ve", self._num(xyz))
 
     def edge(self, curve: int, first: float, last: float, v_first, v_last,
              pcurves: Sequence[Tuple[int, int]] = (), seams: Sequence[Tuple[int, int, int]] = ()):
@@ -141,19 +179,23 @@ class BrepText:
             kind, i = handle
             return f"{'+' if forward else '-'}{total - offset[kind] - i} 0"
 
+        # str() of a list of floats is repr() of each, in one C loop
+        reprs = str(np.concatenate(self._arrays).tolist())[1:-1].split(", ") if self._size else []
+        join = " ".join
+
         out = ["\nCASCADE Topology V1, (c) Matra-Datavision\nLocations 0\n"]
         out.append(f"Curve2ds {len(self.curves2d)}\n")
-        out.extend(self.curves2d)
+        out.extend(a + join(reprs[i:j]) + b for a, i, j, b in self.curves2d)
         out.append(f"Curves {len(self.curves3d)}\n")
-        out.extend(self.curves3d)
+        out.extend(a + join(reprs[i:j]) + b for a, i, j, b in self.curves3d)
         out.append("Polygon3D 0\nPolygonOnTriangulations 0\n")
         out.append(f"Surfaces {len(self.surfaces)}\n")
-        out.extend(self.surfaces)
+        out.extend(a + join(reprs[i:j]) + b for a, i, j, b in self.surfaces)
         out.append("Triangulations 0\n\n")
         out.append(f"TShapes {total}\n")
         t = f"{self.tol!r}"
-        for xyz in self.shapes["Ve"]:
-            out.append(f"Ve\n{t}\n{xyz}\n0 0\n\n0101101\n*\n")
+        for i, j in self.shapes["Ve"]:
+            out.append(f"Ve\n{t}\n{join(reprs[i:j])}\n0 0\n\n0101101\n*\n")
         for curve, first, last, v0, v1, pcs, seams in self.shapes["Ed"]:
             rng = f"{first!r} {last!r}"
             lines = [f"Ed\n {t} 1 1 0\n1  {curve} 0 {rng}\n"]

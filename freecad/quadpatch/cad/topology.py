@@ -23,7 +23,7 @@ from ..core.model import Decomposition, MeshError
 from .breptext import TOL, BrepText, pole_quantum
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_nets
-from .splines import bezier_to_bspline, mults_for
+from .splines import bezier_to_bspline_lines
 
 
 @dataclass
@@ -116,6 +116,109 @@ def _signed_volume(V, T):
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
+def _groups_of(sizes, idx):
+    """(size, members of idx with that size) for every size among sizes[idx], members in order."""
+    sizes = np.asarray(sizes)[idx]
+    return [(int(k), idx[sizes == k].tolist()) for k in np.unique(sizes)]
+
+
+def _pieces(flat_a, flat_b, flat_e, starts, is_break, n_edges):
+    """The face sides cut at break vertices into pieces, and the pieces matched into segments, in numpy.
+
+    Sides are runs of the flat arrays (side i: positions starts[i]..starts[i+1]-1,
+    position j the mesh edge flat_e[j] from flat_a[j] to flat_b[j]).  A piece
+    starts at a side's start and at every break vertex; pieces with the same
+    edges are one segment, numbered in order of first appearance, its
+    canonical direction that of its first piece (lower end vertex first;
+    closed: lower second vertex).  Returns, per piece, (side, segment, same
+    direction as the segment, first and end position in its side), and the
+    segments' vertices and edges (concatenated, canonical order) and edge
+    counts -- what :func:`_pieces_walk` returns, or None where pieces share
+    edges without being the same segment (the walk then says where).
+    """
+    P = len(flat_e)
+    if P == 0:
+        return None
+    sid = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    q = np.arange(P) - starts[sid]
+    head = (q == 0) | is_break[flat_a]
+    ps = np.flatnonzero(head)
+    pe = np.append(ps[1:], P)
+    pid = np.cumsum(head) - 1
+    n_e = pe - ps
+    key = np.minimum.reduceat(flat_e, ps)
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(first), np.int64)
+    rank[order] = np.arange(len(first))
+    p_seg = rank[inv]
+    canon = first[order]                   # first piece of every segment, in segment order
+    is_canon = np.zeros(len(ps), bool)
+    is_canon[canon] = True
+    seg_of_edge = np.full(n_edges, -1, np.int64)
+    at = is_canon[pid]
+    seg_of_edge[flat_e[at]] = p_seg[pid[at]]
+    if not (np.array_equal(seg_of_edge[flat_e], p_seg[pid]) and np.array_equal(n_e, n_e[canon][p_seg])):
+        return None
+    va, vb = flat_a[ps], flat_b[pe - 1]
+    v1, vp = flat_b[ps], flat_a[pe - 1]
+    closed = va == vb
+    fwd = np.where(closed, v1 <= vp, va < vb)[canon]
+    c0 = np.where(fwd, va[canon], vb[canon])
+    c1 = np.where(fwd, v1[canon], vp[canon])
+    same = np.where(closed, v1 == c1[p_seg], va == c0[p_seg])
+    same[canon] = fwd
+    k = n_e[canon]
+    cps, cpe = ps[canon], pe[canon]
+    # the segments' vertices and edges in canonical order
+    sv = np.repeat(np.arange(len(k)), k + 1)
+    j = np.arange(len(sv)) - np.concatenate([[0], np.cumsum(k + 1)[:-1]])[sv]
+    last = flat_b[cpe[sv] - 1]
+    f_at = flat_a[np.minimum(cps[sv] + j, P - 1)]
+    r_at = flat_a[np.minimum(cps[sv] + k[sv] - j, P - 1)]
+    all_v = np.where(fwd[sv], np.where(j < k[sv], f_at, last), np.where(j > 0, r_at, last))
+    se = np.repeat(np.arange(len(k)), k)
+    i = np.arange(len(se)) - np.concatenate([[0], np.cumsum(k)[:-1]])[se]
+    all_e = flat_e[np.where(fwd[se], cps[se] + i, cps[se] + k[se] - 1 - i)]
+    return sid[ps], p_seg, same, q[ps], q[pe - 1] + 1, all_v, all_e, k
+
+
+def _pieces_walk(flat_a, flat_b, flat_e, starts, is_break, n_edges):
+    """:func:`_pieces` one piece at a time; raises MeshError where sides do not meet along whole segments."""
+    seg_of_edge = np.full(n_edges, -1, np.int64)
+    seg_verts: List[np.ndarray] = []
+    seg_eids: List[np.ndarray] = []
+    rec = []
+    for si in range(len(starts) - 1):
+        eids = flat_e[starts[si]:starts[si + 1]]
+        seq = np.append(flat_a[starts[si]:starts[si + 1]], flat_b[starts[si + 1] - 1])
+        L = len(seq) - 1
+        cuts = [0] + (np.flatnonzero(is_break[seq[1:-1]]) + 1).tolist() + [L]
+        for s0, s1 in zip(cuts[:-1], cuts[1:]):
+            verts = seq[s0:s1 + 1]
+            pe = eids[s0:s1]
+            closed = verts[0] == verts[-1]
+            seg = int(seg_of_edge[pe[0]])
+            if seg < 0:
+                forward = bool(verts[1] <= verts[-2]) if closed else bool(verts[0] < verts[-1])
+                seg = len(seg_verts)
+                seg_of_edge[pe] = seg
+                seg_verts.append(verts if forward else verts[::-1].copy())
+                seg_eids.append(pe if forward else pe[::-1].copy())
+                same = forward
+            else:
+                canon = seg_verts[seg]
+                if len(canon) != len(verts) or np.any(seg_of_edge[pe] != seg):
+                    raise MeshError("the patches' sides do not meet along whole segments; the decomposition is inconsistent")
+                same = bool(verts[1] == canon[1]) if closed else bool(verts[0] == canon[0])
+            rec.append((si, seg, same, s0, s1))
+    r = np.asarray(rec, dtype=np.int64).reshape(-1, 5)
+    return (r[:, 0], r[:, 1], r[:, 2].astype(bool), r[:, 3], r[:, 4],
+            np.concatenate(seg_verts) if seg_verts else np.zeros(0, np.int64),
+            np.concatenate(seg_eids) if seg_eids else np.zeros(0, np.int64),
+            np.array([len(e) for e in seg_eids], dtype=np.int64))
+
+
 def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
              handle_scale: float = 1.0) -> Assembly:
     """Decide the faces, edges and vertices of the result and write them as BRep text."""
@@ -159,93 +262,86 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         raise MeshError("the decomposition has no patches and no leftover triangles to build faces from")
 
     # ---- face sides -----------------------------------------------------
-    sides = []  # (face, vertex sequence, uv origin, uv direction) ; triangles: uv None
+    # every face side is a run of mesh edges flat_a[i] -> flat_b[i] in flat arrays;
+    # per side: its face, and its (u, v) origin and direction (patches) or
+    # which of its triangle's sides it is (triangles)
+    side_seqs = []
+    side_o = []
+    side_d = []
     corners = []
     for f, p in enumerate(patches):
         g = np.asarray(p.grid, dtype=np.int64)
         m, n = g.shape[0] - 1, g.shape[1] - 1
-        sides.append((f, g[:, 0], (0, 0), (1, 0)))
-        sides.append((f, g[m, :], (m, 0), (0, 1)))
-        sides.append((f, g[::-1, n], (m, n), (-1, 0)))
-        sides.append((f, g[0, ::-1], (0, n), (0, -1)))
+        side_seqs.extend((g[:, 0], g[m, :], g[::-1, n], g[0, ::-1]))
+        side_o.extend(((0, 0), (m, 0), (m, n), (0, n)))
+        side_d.extend(((1, 0), (0, 1), (-1, 0), (0, -1)))
         corners.extend((g[0, 0], g[m, 0], g[m, n], g[0, n]))
     tri_v = T[tri_faces]
-    for k in range(len(tri_faces)):
-        a, b, c = tri_v[k]
-        f = n_p + k
-        sides.append((f, np.array([a, b]), None, 0))
-        sides.append((f, np.array([b, c]), None, 1))
-        sides.append((f, np.array([c, a]), None, 2))
-
-    if sides:
-        lens = np.array([len(sd[1]) - 1 for sd in sides])
-        starts_ = np.concatenate([[0], np.cumsum(lens)])
-        flat_a = np.concatenate([sd[1][:-1] for sd in sides])
-        flat_b = np.concatenate([sd[1][1:] for sd in sides])
-        flat_e = edges.lookup(flat_a, flat_b)
-        side_eids = [flat_e[starts_[i]:starts_[i + 1]] for i in range(len(sides))]
-    else:
-        side_eids = []
-    used = np.unique(np.concatenate(side_eids)) if side_eids else np.zeros(0, np.int64)
+    n_ps = len(side_seqs)                      # patch sides come first, then 3 per triangle
+    side_face = np.concatenate([np.repeat(np.arange(n_p), 4), np.repeat(np.arange(n_p, n_faces), 3)]).astype(np.int64)
+    pad = np.zeros((3 * len(tri_faces), 2), np.int64)
+    side_o = np.concatenate([np.asarray(side_o, dtype=np.int64).reshape(-1, 2), pad])
+    side_d = np.concatenate([np.asarray(side_d, dtype=np.int64).reshape(-1, 2), pad])
+    lens = np.array([len(q) - 1 for q in side_seqs] + [1] * (3 * len(tri_faces)), dtype=np.int64)
+    starts_ = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+    flat_a = np.concatenate([q[:-1] for q in side_seqs] + [tri_v.ravel()]).astype(np.int64)
+    flat_b = np.concatenate([q[1:] for q in side_seqs] + [tri_v[:, [1, 2, 0]].ravel()]).astype(np.int64)
+    flat_e = edges.lookup(flat_a, flat_b)
+    used = np.unique(flat_e)
     deg = np.bincount(edges.ends[used].ravel(), minlength=nv)
     is_break = deg != 2
     is_break[np.asarray(corners, dtype=np.int64)] = True
     is_break[tri_v.ravel()] = True
 
     # ---- segments and their uses ---------------------------------------
-    seg_of_edge = np.full(len(edges.keys), -1, np.int64)
-    seg_verts: List[np.ndarray] = []
-    seg_eids: List[np.ndarray] = []
-    seg_uses: List[list] = []
+    pieces = _pieces(flat_a, flat_b, flat_e, starts_, is_break, len(edges.keys))
+    if pieces is None:   # not whole segments: the walk finds where, and says so
+        pieces = _pieces_walk(flat_a, flat_b, flat_e, starts_, is_break, len(edges.keys))
+    p_side, p_seg, p_same, p_s0, p_s1, all_v, all_e, seg_k = pieces
+    n_seg = len(seg_k)
+    p_face = side_face[p_side]
+    p_tri = p_side >= n_ps
+    sel = np.where(p_same, p_s0, p_s1)
+    p_o = side_o[p_side] + sel[:, None] * side_d[p_side]
+    p_d = np.where(p_same[:, None], 1, -1) * side_d[p_side]
+    seg_uses: List[list] = [[] for _ in range(n_seg)]
     face_uses: List[list] = [[] for _ in range(n_faces)]
-    for (f, seq, uv0, direction), eids in zip(sides, side_eids):
-        L = len(seq) - 1
-        cuts = [0] + (np.flatnonzero(is_break[seq[1:-1]]) + 1).tolist() + [L]
-        for s0, s1 in zip(cuts[:-1], cuts[1:]):
-            verts = seq[s0:s1 + 1]
-            pe = eids[s0:s1]
-            closed = verts[0] == verts[-1]
-            seg = int(seg_of_edge[pe[0]])
-            if seg < 0:
-                forward = bool(verts[1] <= verts[-2]) if closed else bool(verts[0] < verts[-1])
-                seg = len(seg_verts)
-                seg_of_edge[pe] = seg
-                seg_verts.append(verts if forward else verts[::-1].copy())
-                seg_eids.append(pe if forward else pe[::-1].copy())
-                seg_uses.append([])
-                same = forward
-            else:
-                canon = seg_verts[seg]
-                if len(canon) != len(verts) or np.any(seg_of_edge[pe] != seg):
-                    raise MeshError("the patches' sides do not meet along whole segments; the decomposition is inconsistent")
-                same = bool(verts[1] == canon[1]) if closed else bool(verts[0] == canon[0])
-            if uv0 is None:
-                pc = ("tri", direction, same)
-            else:
-                o = np.add(uv0, np.multiply(s0 if same else s1, direction))
-                d = direction if same else (-direction[0], -direction[1])
-                pc = ("uv", (float(o[0]), float(o[1])), (float(d[0]), float(d[1])))
-            use = (f, same, pc)
-            seg_uses[seg].append(use)
-            face_uses[f].append((seg, same))
+    for f, seg, same, tri, side, ox, oy, dx, dy in zip(
+            p_face.tolist(), p_seg.tolist(), p_same.tolist(), p_tri.tolist(), p_side.tolist(),
+            p_o[:, 0].tolist(), p_o[:, 1].tolist(), p_d[:, 0].tolist(), p_d[:, 1].tolist()):
+        if tri:
+            pc = ("tri", (side - n_ps) % 3, same)
+        else:
+            pc = ("uv", (float(ox), float(oy)), (float(dx), float(dy)))
+        seg_uses[seg].append((f, same, pc))
+        face_uses[f].append((seg, same))
 
     # ---- patch face orientation from the mesh's own triangles -------------
     face_fwd = np.ones(n_faces, bool)
     # volume of each face's triangles wound the way the face's surface is (for the mesh volume)
     face_tri_volume = np.zeros(n_faces)
+    # (all patches at once; each patch's sums are taken over its own slice, as alone)
+    whole = []
     for f, p in enumerate(patches):
         g = np.asarray(p.grid, dtype=np.int64)
-        m, n = g.shape[0] - 1, g.shape[1] - 1
-        d1 = V[g[1:, 1:]] - V[g[:-1, :-1]]
-        d2 = V[g[:-1, 1:]] - V[g[1:, :-1]]
-        tris = np.asarray(p.triangles, dtype=np.int64)
-        if len(tris) == 2 * m * n:
-            cell_n = np.cross(d1, d2)
-            nrm = fn[tris.reshape(m, n, 2)]
-            agree = np.einsum("ijk,ijtk->ijt", cell_n, nrm)
-            face_fwd[f] = float(agree.sum()) >= 0.0
-            tv = _signed_volumes(Vc, T[tris]).reshape(m, n, 2)
-            face_tri_volume[f] = float((np.where(agree >= 0, 1.0, -1.0) * tv).sum())
+        tris = np.asarray(p.triangles, dtype=np.int64).ravel()
+        if len(tris) == 2 * (g.shape[0] - 1) * (g.shape[1] - 1):
+            whole.append((f, g, tris))
+    if whole:
+        cells = [(g.shape[0] - 1) * (g.shape[1] - 1) for _, g, _ in whole]
+        c00 = np.concatenate([g[:-1, :-1].ravel() for _, g, _ in whole])
+        c11 = np.concatenate([g[1:, 1:].ravel() for _, g, _ in whole])
+        c01 = np.concatenate([g[:-1, 1:].ravel() for _, g, _ in whole])
+        c10 = np.concatenate([g[1:, :-1].ravel() for _, g, _ in whole])
+        tris = np.concatenate([t for _, _, t in whole])
+        cell_n = np.cross(V[c11] - V[c00], V[c01] - V[c10])
+        agree = np.einsum("ik,itk->it", cell_n, fn[tris.reshape(-1, 2)])
+        tv = np.where(agree >= 0, 1.0, -1.0) * _signed_volumes(Vc, T[tris]).reshape(-1, 2)
+        o = 0
+        for (f, _, _), c in zip(whole, cells):
+            face_fwd[f] = float(agree[o:o + c].sum()) >= 0.0
+            face_tri_volume[f] = float(tv[o:o + c].sum())
+            o += c
     if len(tri_faces):
         face_tri_volume[n_p:] = _signed_volumes(Vc, T[tri_faces])
 
@@ -278,12 +374,13 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     reoriented = int(np.count_nonzero(face_fwd != tri_guess))
 
     # ---- components -----------------------------------------------------
+    seg_kl = seg_k.tolist()
     uf = _UnionFind(n_faces)
     free_segments = free_mesh_edges = nonmanifold = inconsistent = 0
     for seg, uses in enumerate(seg_uses):
         if len(uses) == 1:
             free_segments += 1
-            free_mesh_edges += len(seg_eids[seg])
+            free_mesh_edges += seg_kl[seg]
         elif len(uses) > 2:
             nonmanifold += 1
         else:
@@ -335,8 +432,8 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             inv = np.linalg.pinv(np.stack([b - a, c - a], axis=2))     # (K, 2, 3)
             tri_X, tri_Y = inv[:, 0, :], inv[:, 1, :]
         else:
-            for k in range(len(tri_faces)):
-                surf_of_face[n_p + k] = bt.plane(a[k], N[k], X[k], Y[k])
+            first = bt.planes_many(a, N, X, Y)
+            surf_of_face[n_p:] = range(first, first + len(tri_faces))
             tri_X, tri_Y = X, Y
 
     vert_handle: Dict[int, tuple] = {}
@@ -349,16 +446,14 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         return h
 
     # every segment's curve data at once: inner control points and C1 joins
-    seg_k = np.array([len(e) for e in seg_eids], dtype=np.int64)
-    all_v = np.concatenate(seg_verts) if seg_verts else np.zeros(0, np.int64)
-    v_off = np.concatenate([[0], np.cumsum(seg_k + 1)])
-    e_off = np.concatenate([[0], np.cumsum(seg_k)])
+    v_off = np.concatenate([[0], np.cumsum(seg_k + 1)]).astype(np.int64)
+    e_off = np.concatenate([[0], np.cumsum(seg_k)]).astype(np.int64)
     not_last = np.ones(len(all_v), bool)
     not_last[v_off[1:] - 1] = False
     pa = all_v[not_last]
     pb = all_v[np.flatnonzero(not_last) + 1]
     all_ctrl = edges.controls(pa, pb) if len(pa) else np.zeros((0, 2, 3))
-    all_straight = edges.linear[np.concatenate(seg_eids)] if seg_eids else np.zeros(0, bool)
+    all_straight = edges.linear[all_e]
     interior = not_last.copy()
     interior[v_off[:-1]] = False
     ii = np.flatnonzero(interior)
@@ -366,26 +461,53 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     if degree == 3 and len(ii):
         all_cont[ii] = edges.continuity(all_v[ii - 1], all_v[ii], all_v[ii + 1])
 
-    edge_handle = []
-    for seg, verts in enumerate(seg_verts):
-        k = int(seg_k[seg])
-        if degree == 1 or bool(all_straight[e_off[seg]:e_off[seg + 1]].all()):
-            poles = V[verts]
-            cdeg, cmults = 1, [2] + [1] * (k - 1) + [2]
-            curve = bt.bspline_curve(1, poles, range(k + 1), cmults)
+    # every segment's 3D curve: the polyline where all its edges are straight,
+    # else the canonical Bezier pieces, C1 joins at multiplicity 2 and C2 joins
+    # at 1 (as in the surfaces)
+    VA = V[all_v]
+    if degree == 1 or n_seg == 0:
+        curved = np.zeros(n_seg, bool)
+    else:
+        curved = ~np.logical_and.reduceat(all_straight, e_off[:-1])
+    cmult = 3 - all_cont
+    cmult[v_off[:-1]] = 4
+    cmult[v_off[1:] - 1] = 4
+    cmult = cmult.tolist()
+    b_off = np.concatenate([[0], np.cumsum(3 * seg_k + 1)]).astype(np.int64)
+    BZ = np.empty((int(b_off[-1]), 3))
+    sv = np.repeat(np.arange(n_seg), seg_k + 1)
+    BZ[b_off[sv] + 3 * (np.arange(len(all_v)) - v_off[sv])] = VA
+    se = np.repeat(np.arange(n_seg), seg_k)
+    at = b_off[se] + 3 * (np.arange(len(all_e)) - e_off[se])
+    BZ[at + 1] = all_ctrl[:, 0]
+    BZ[at + 2] = all_ctrl[:, 1]
+    convert = curved & (np.maximum.reduceat(all_cont, v_off[:-1]) >= 1) if n_seg else curved
+    converted = {}
+    for k, idx in _groups_of(seg_k, np.flatnonzero(convert)):
+        ms = [cmult[v_off[s]:v_off[s + 1]] for s in idx]
+        P = bezier_to_bspline_lines(np.stack([BZ[b_off[s]:b_off[s + 1]] for s in idx]), ms, [1] * len(idx))
+        for t, s in enumerate(idx):
+            converted[s] = P[t, :sum(ms[t]) - 4]
+    seg_poles, seg_deg, seg_mults = [], [], []
+    vo, bo, kl, cl = v_off.tolist(), b_off.tolist(), seg_kl, curved.tolist()
+    for s in range(n_seg):
+        k = kl[s]
+        if not cl[s]:
+            seg_poles.append(VA[vo[s]:vo[s + 1]])
+            seg_deg.append(1)
+            seg_mults.append([2] + [1] * (k - 1) + [2])
         else:
-            ctrl = all_ctrl[e_off[seg]:e_off[seg + 1]]
-            poles = np.empty((3 * k + 1, 3))
-            poles[0:-1:3] = V[verts[:-1]]
-            poles[1::3] = ctrl[:, 0]
-            poles[2::3] = ctrl[:, 1]
-            poles[-1] = V[verts[-1]]
-            # C1 joins drop to multiplicity 2 and C2 joins to 1, as in the surfaces
-            mults = mults_for(all_cont[v_off[seg] + 1:v_off[seg + 1] - 1])
-            if min(mults) < 3:
-                poles = bezier_to_bspline(poles, mults)
-            cdeg, cmults = 3, mults
-            curve = bt.bspline_curve(3, poles, range(k + 1), mults)
+            seg_poles.append(converted[s] if s in converted else BZ[bo[s]:bo[s + 1]])
+            seg_deg.append(3)
+            seg_mults.append(cmult[vo[s]:vo[s + 1]])
+    first_curve = bt.bspline_curves_many(
+        seg_deg, np.concatenate(seg_poles) if n_seg else np.zeros((0, 3)), [len(p) for p in seg_poles], seg_mults)
+
+    edge_handle = []
+    end_v = all_v[v_off[:-1]].tolist()
+    end_w = all_v[v_off[1:] - 1].tolist()
+    for seg in range(n_seg):
+        k = kl[seg]
         pcs, seams = [], []
         by_face: Dict[int, list] = {}
         for use in seg_uses[seg]:
@@ -400,14 +522,15 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
                     # curve, parameter for parameter
                     t = f - n_p
                     o = V[tri_v[t, 0]]
-                    rel = poles - o
+                    rel = seg_poles[seg] - o
                     uv = np.stack([rel @ tri_X[t], rel @ tri_Y[t]], axis=1)
-                    ids.append(bt.bspline_curve2d(cdeg, uv, [float(i) for i in range(k + 1)], cmults))
+                    ids.append(bt.bspline_curve2d(seg_deg[seg], uv, [float(i) for i in range(k + 1)], seg_mults[seg]))
             if len(ids) == 2:
                 seams.append((ids[0], ids[1], surf_of_face[f]))
             else:
                 pcs.extend((i, surf_of_face[f]) for i in ids)
-        edge_handle.append(bt.edge(curve, 0.0, float(k), vhandle(int(verts[0])), vhandle(int(verts[-1])), pcs, seams))
+        edge_handle.append(bt.edge(first_curve + seg, 0.0, float(k), vhandle(end_v[seg]), vhandle(end_w[seg]),
+                                   pcs, seams))
 
     face_handle = []
     for f in range(n_faces):
@@ -445,7 +568,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     mesh_volume = float(sum(c["mesh_volume"] for c in comps if c["closed"]))
     return Assembly(
         text=text, face_patch=face_patch, face_triangle=face_triangle, nets=nets, edges=edges,
-        components=comps, segments=len(seg_verts), free_segments=free_segments,
+        components=comps, segments=n_seg, free_segments=free_segments,
         free_mesh_edges=free_mesh_edges, nonmanifold_segments=nonmanifold,
         inconsistent_segments=inconsistent, reoriented_faces=reoriented, mesh_volume=mesh_volume, bbox_diagonal=diag,
         skipped_triangles=skipped, volume=total_volume, pole_quantum=bt.quantum,
