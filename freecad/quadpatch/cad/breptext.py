@@ -145,6 +145,13 @@ class BrepText:
     def vertex(self, xyz):
         return self._add("Ve", self._num(xyz))
 
+    def vertices_many(self, xyz) -> List[Tuple[str, int]]:
+        """One vertex per row of the (K, 3) array; returns their handles."""
+        start, _ = self._num(xyz)
+        first = len(self.shapes["Ve"])
+        self.shapes["Ve"].extend((start + 3 * i, start + 3 * i + 3) for i in range(len(xyz)))
+        return [("Ve", first + i) for i in range(len(xyz))]
+
     def edge(self, curve: int, first: float, last: float, v_first, v_last,
              pcurves: Sequence[Tuple[int, int]] = (), seams: Sequence[Tuple[int, int, int]] = ()):
         """pcurves: (curve2d, surface) pairs; seams: (curve2d used FORWARD, curve2d used REVERSED, surface)."""

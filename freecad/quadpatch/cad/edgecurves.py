@@ -99,14 +99,27 @@ def _unit(v):
 
 
 def _grid_line_claims(grids):
-    """(a, v, b) for every vertex v that a patch grid line passes straight through, a before, b after."""
+    """(a, v, b) for every vertex v that a patch grid line passes straight through, a before, b after.
+
+    In no particular order (the caller only ever takes np.unique of what it derives).
+    """
+    gs = [np.asarray(g, dtype=np.int64) for g, _ in grids]
     out = []
-    for g, periodic in grids:
-        g = np.asarray(g, dtype=np.int64)
+    if gs:
+        R = np.array([g.shape[0] for g in gs], dtype=np.int64)
+        C = np.array([g.shape[1] for g in gs], dtype=np.int64)
+        flat = np.concatenate([g.ravel() for g in gs])
+        size = R * C
+        pat = np.repeat(np.arange(len(gs)), size)
+        local = np.arange(len(flat)) - np.repeat(np.cumsum(size) - size, size)
+        r, c = local // C[pat], local % C[pat]
+        mid = np.flatnonzero((r >= 1) & (r <= R[pat] - 2))            # inner rows: along axis 0
+        out.append(np.stack([flat[mid - C[pat[mid]]], flat[mid], flat[mid + C[pat[mid]]]], 1))
+        mid = np.flatnonzero((c >= 1) & (c <= C[pat] - 2))            # inner columns: along axis 1
+        out.append(np.stack([flat[mid - 1], flat[mid], flat[mid + 1]], 1))
+    for g, (_, periodic) in zip(gs, grids):
         for axis in (0, 1):
             h = g if axis == 0 else g.T
-            if h.shape[0] >= 3:
-                out.append(np.stack([h[:-2].ravel(), h[1:-1].ravel(), h[2:].ravel()], 1))
             if periodic[axis] and h.shape[0] >= 3:
                 out.append(np.stack([h[-2], h[0], h[1]], 1))
     if not out:
@@ -139,7 +152,17 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     lo = np.minimum(half[:, 0], half[:, 1])
     hi = np.maximum(half[:, 0], half[:, 1])
     hkey = lo * nv + hi
-    keys, inv, counts = np.unique(hkey, return_inverse=True, return_counts=True)
+    # np.unique(hkey, return_inverse=True, return_counts=True) from one stable
+    # sort, which also lists each edge's half-edges in order (``order`` below)
+    order = np.argsort(hkey, kind="stable")
+    sk = hkey[order]
+    head = np.ones(len(sk), bool)
+    head[1:] = sk[1:] != sk[:-1]
+    starts = np.flatnonzero(head)
+    keys = sk[starts]
+    inv = np.empty(len(hkey), np.int64)
+    inv[order] = np.cumsum(head) - 1
+    counts = np.diff(np.append(starts, len(sk)))
     ends = np.stack([keys // nv, keys % nv], axis=1)
     E = len(keys)
     d = V[ends[:, 1]] - V[ends[:, 0]]
@@ -158,10 +181,8 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
 
     # Normal of each edge: its triangles' unit normals, the second one aligned
     # with the first (so that the result does not depend on the mesh's orientation).
-    order = np.argsort(inv, kind="stable")
     first = np.full(E, -1, np.int64)
     second = np.full(E, -1, np.int64)
-    starts = np.searchsorted(inv[order], np.arange(E))
     first[:] = order[starts]
     has2 = counts >= 2
     second[has2] = order[starts[has2] + 1]

@@ -28,8 +28,8 @@ from typing import List
 import numpy as np
 
 from .edgecurves import MeshEdges
-from .splines import (C1, bezier_to_bspline, bezier_to_bspline_lines, bspline_to_bezier, hermite_bezier_lines,
-                      mults_for)
+from .splines import (C1, _blossom_tables, bezier_to_bspline, bezier_to_bspline_lines, bspline_to_bezier,
+                      hermite_bezier_lines, mults_for)
 
 
 @dataclass
@@ -169,6 +169,7 @@ def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
             o += counts[t]
     umults = [mults_for(c) for c in cu]
     vmults = [mults_for(c) for c in cv]
+    _blossom_tables(umults + vmults)     # every conversion table in one pass
     half = [None] * count          # (poles along u, 3n+1, 3)
     for m, idx in _groups(ms):
         counts = [3 * ns[i] + 1 for i in idx]

@@ -18,7 +18,6 @@ numpy only: this module never imports FreeCAD.
 """
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -48,19 +47,18 @@ def thomas(a, b, c, d):
     K = d.shape[0]
     if K == 0:
         return d
-    a = np.broadcast_to(a, (K,) + np.shape(a)[1:])
-    b = np.broadcast_to(b, (K,) + np.shape(b)[1:])
-    c = np.broadcast_to(c, (K,) + np.shape(c)[1:])
+    # coefficients get trailing unit axes once, so that every row broadcasts against d[i]
+    a, b, c = (_expand(np.broadcast_to(x, (K,) + np.shape(x)[1:]), d) for x in (a, b, c))
     cp = [None] * K
     denom = b[0]
     cp[0] = c[0] / denom
-    d[0] = d[0] / _expand(denom, d[0])
+    d[0] = d[0] / denom
     for i in range(1, K):
         denom = b[i] - a[i] * cp[i - 1]
         cp[i] = c[i] / denom
-        d[i] = (d[i] - _expand(a[i], d[i]) * d[i - 1]) / _expand(denom, d[i])
+        d[i] = (d[i] - a[i] * d[i - 1]) / denom
     for i in range(K - 2, -1, -1):
-        d[i] = d[i] - _expand(cp[i], d[i]) * d[i + 1]
+        d[i] = d[i] - cp[i] * d[i + 1]
     return d
 
 
@@ -132,35 +130,65 @@ def bezier_to_bspline(B, mults: Sequence[int], axis=0) -> np.ndarray:
     return np.moveaxis(P, 0, axis)
 
 
-@lru_cache(maxsize=4096)
+_BLOSSOM = {}
+
+
 def _blossom_weights(mults):
     """Bezier rows (n_poles, 4) and blossom weights (n_poles, 4) giving each B-spline pole."""
-    k = len(mults) - 1
-    t = full_knots(mults)
-    n_poles = len(t) - 4
-    a = np.arange(n_poles)
-    # a span [t_j, t_j+1] under pole a: j in a..a+3, preferring a+2, a+1, a+3, a
-    span = np.full(n_poles, -1, np.int64)
-    for off in (2, 1, 3, 0):
-        j = a + off
-        ok = (span < 0) & (j < len(t) - 1)
-        jj = np.minimum(j, len(t) - 2)
-        ok &= t[jj + 1] > t[jj]
-        span[ok] = jj[ok]
-    s = np.minimum(t[span].astype(np.int64), k - 1)      # integer start of the chosen span
-    x = t[a + 1] - s
-    y = t[a + 2] - s
-    z = t[a + 3] - s
-    W = np.stack([
-        (1 - x) * (1 - y) * (1 - z),
-        x * (1 - y) * (1 - z) + (1 - x) * y * (1 - z) + (1 - x) * (1 - y) * z,
-        x * y * (1 - z) + x * (1 - y) * z + (1 - x) * y * z,
-        x * y * z,
-    ], axis=1)
-    rows = 3 * s[:, None] + np.arange(4)[None, :]
-    W.setflags(write=False)
-    rows.setflags(write=False)
-    return rows, W
+    mults = tuple(mults)
+    hit = _BLOSSOM.get(mults)
+    if hit is None:
+        hit = _blossom_tables([mults])[0]
+    return hit
+
+
+def _blossom_tables(mults_list):
+    """:func:`_blossom_weights` of many multiplicity patterns, the missing ones computed in one numpy pass.
+
+    The weights are products of small integers (the knots are integers), so
+    they are exact however they are computed.
+    """
+    keys = [tuple(ms) for ms in mults_list]     # (numpy integers hash and compare as ints do)
+    todo = list(dict.fromkeys(k for k in keys if k not in _BLOSSOM))
+    if todo:
+        nk = np.array([len(m) for m in todo], dtype=np.int64)            # knots 0..k per pattern
+        flat_m = np.fromiter((int(m) for ms in todo for m in ms), dtype=np.int64, count=int(nk.sum()))
+        local = np.arange(len(flat_m)) - np.repeat(np.cumsum(nk) - nk, nk)
+        t = np.repeat(local.astype(np.float64), flat_m)                  # every pattern's full knot vector
+        nt = np.add.reduceat(flat_m, np.cumsum(nk) - nk)                 # knot vector lengths
+        t_off = np.cumsum(nt) - nt
+        n_poles = nt - 4
+        g = np.repeat(np.arange(len(todo)), n_poles)
+        a = np.arange(len(g)) - np.repeat(np.cumsum(n_poles) - n_poles, n_poles)
+        lt, base, k = nt[g], t_off[g], nk[g] - 1
+        # a span [t_j, t_j+1] under pole a: j in a..a+3, preferring a+2, a+1, a+3, a
+        span = np.full(len(g), -1, np.int64)
+        for off in (2, 1, 3, 0):
+            j = a + off
+            ok = (span < 0) & (j < lt - 1)
+            jj = np.minimum(j, lt - 2)
+            ok &= t[base + jj + 1] > t[base + jj]
+            span[ok] = jj[ok]
+        span = np.where(span < 0, lt - 1, span)
+        s = np.minimum(t[base + span].astype(np.int64), k - 1)           # integer start of the chosen span
+        x = t[base + a + 1] - s
+        y = t[base + a + 2] - s
+        z = t[base + a + 3] - s
+        W = np.stack([
+            (1 - x) * (1 - y) * (1 - z),
+            x * (1 - y) * (1 - z) + (1 - x) * y * (1 - z) + (1 - x) * (1 - y) * z,
+            x * y * (1 - z) + x * (1 - y) * z + (1 - x) * y * z,
+            x * y * z,
+        ], axis=1)
+        rows = 3 * s[:, None] + np.arange(4)[None, :]
+        o = 0
+        for key, n in zip(todo, n_poles.tolist()):
+            r, w = rows[o:o + n].copy(), W[o:o + n].copy()
+            r.setflags(write=False)
+            w.setflags(write=False)
+            _BLOSSOM[key] = (r, w)
+            o += n
+    return [_BLOSSOM[k] for k in keys]
 
 
 def bspline_to_bezier(P, mults: Sequence[int], axis=0) -> np.ndarray:
@@ -251,7 +279,7 @@ def bezier_to_bspline_lines(B, mults, counts):
     """
     B = np.asarray(B, dtype=np.float64)
     L = B.shape[0]
-    tables = [_blossom_weights(tuple(int(x) for x in m)) for m in mults]
+    tables = _blossom_tables(mults)
     N = max((len(r) for r, _ in tables), default=0)
     rows = np.zeros((L, N, 4), np.int64)
     W = np.zeros((L, N, 4))

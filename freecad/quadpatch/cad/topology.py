@@ -23,7 +23,7 @@ from ..core.model import Decomposition, MeshError
 from .breptext import TOL, BrepText, pole_quantum
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_nets
-from .splines import bezier_to_bspline_lines
+from .splines import _blossom_tables, bezier_to_bspline_lines
 
 
 @dataclass
@@ -436,15 +436,6 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             surf_of_face[n_p:] = range(first, first + len(tri_faces))
             tri_X, tri_Y = X, Y
 
-    vert_handle: Dict[int, tuple] = {}
-
-    def vhandle(vid):
-        h = vert_handle.get(vid)
-        if h is None:
-            h = bt.vertex(V[vid])
-            vert_handle[vid] = h
-        return h
-
     # every segment's curve data at once: inner control points and C1 joins
     v_off = np.concatenate([[0], np.cumsum(seg_k + 1)]).astype(np.int64)
     e_off = np.concatenate([[0], np.cumsum(seg_k)]).astype(np.int64)
@@ -483,7 +474,9 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     BZ[at + 2] = all_ctrl[:, 1]
     convert = curved & (np.maximum.reduceat(all_cont, v_off[:-1]) >= 1) if n_seg else curved
     converted = {}
-    for k, idx in _groups_of(seg_k, np.flatnonzero(convert)):
+    to_convert = np.flatnonzero(convert).tolist()
+    _blossom_tables([cmult[v_off[s]:v_off[s + 1]] for s in to_convert])    # every table in one pass
+    for k, idx in _groups_of(seg_k, np.asarray(to_convert, dtype=np.int64)):
         ms = [cmult[v_off[s]:v_off[s + 1]] for s in idx]
         P = bezier_to_bspline_lines(np.stack([BZ[b_off[s]:b_off[s + 1]] for s in idx]), ms, [1] * len(idx))
         for t, s in enumerate(idx):
@@ -503,34 +496,46 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     first_curve = bt.bspline_curves_many(
         seg_deg, np.concatenate(seg_poles) if n_seg else np.zeros((0, 3)), [len(p) for p in seg_poles], seg_mults)
 
+    # one vertex per segment end, written in order of first use
+    ends2 = np.stack([all_v[v_off[:-1]], all_v[v_off[1:] - 1]], axis=1).ravel()
+    uniq, first_use, which = np.unique(ends2, return_index=True, return_inverse=True)
+    by_use = np.argsort(first_use, kind="stable")
+    handles = bt.vertices_many(V[uniq[by_use]])
+    rank = np.empty(len(uniq), np.int64)
+    rank[by_use] = np.arange(len(uniq))
+    vh = [handles[i] for i in rank[which].tolist()]
     edge_handle = []
-    end_v = all_v[v_off[:-1]].tolist()
-    end_w = all_v[v_off[1:] - 1].tolist()
+
+    def pcurve(seg, f, pc):
+        if pc[0] == "uv":
+            return bt.line2d(pc[1], pc[2])
+        # the 3D curve's own poles in the triangle's plane: the same curve,
+        # parameter for parameter
+        t = f - n_p
+        rel = seg_poles[seg] - V[tri_v[t, 0]]
+        uv = np.empty((len(rel), 2))
+        uv[:, 0] = rel @ tri_X[t]
+        uv[:, 1] = rel @ tri_Y[t]
+        return bt.bspline_curve2d(seg_deg[seg], uv, range(kl[seg] + 1), seg_mults[seg])
+
     for seg in range(n_seg):
-        k = kl[seg]
-        pcs, seams = [], []
-        by_face: Dict[int, list] = {}
-        for use in seg_uses[seg]:
-            by_face.setdefault(use[0], []).append(use)
-        for f, uses in by_face.items():
-            ids = []
-            for (_, same, pc) in sorted(uses, key=lambda u: not u[1]):
-                if pc[0] == "uv":
-                    ids.append(bt.line2d(pc[1], pc[2]))
+        uses = seg_uses[seg]
+        if len(uses) == 2 and uses[0][0] != uses[1][0]:      # the usual case: two faces
+            (fa, _, pa_), (fb, _, pb_) = uses
+            pcs = [(pcurve(seg, fa, pa_), surf_of_face[fa]), (pcurve(seg, fb, pb_), surf_of_face[fb])]
+            seams = []
+        else:
+            pcs, seams = [], []
+            by_face: Dict[int, list] = {}
+            for use in uses:
+                by_face.setdefault(use[0], []).append(use)
+            for f, fuses in by_face.items():
+                ids = [pcurve(seg, f, pc) for (_, same, pc) in sorted(fuses, key=lambda u: not u[1])]
+                if len(ids) == 2:
+                    seams.append((ids[0], ids[1], surf_of_face[f]))
                 else:
-                    # the 3D curve's own poles in the triangle's plane: the same
-                    # curve, parameter for parameter
-                    t = f - n_p
-                    o = V[tri_v[t, 0]]
-                    rel = seg_poles[seg] - o
-                    uv = np.stack([rel @ tri_X[t], rel @ tri_Y[t]], axis=1)
-                    ids.append(bt.bspline_curve2d(seg_deg[seg], uv, [float(i) for i in range(k + 1)], seg_mults[seg]))
-            if len(ids) == 2:
-                seams.append((ids[0], ids[1], surf_of_face[f]))
-            else:
-                pcs.extend((i, surf_of_face[f]) for i in ids)
-        edge_handle.append(bt.edge(first_curve + seg, 0.0, float(k), vhandle(end_v[seg]), vhandle(end_w[seg]),
-                                   pcs, seams))
+                    pcs.extend((i, surf_of_face[f]) for i in ids)
+        edge_handle.append(bt.edge(first_curve + seg, 0.0, float(kl[seg]), vh[2 * seg], vh[2 * seg + 1], pcs, seams))
 
     face_handle = []
     for f in range(n_faces):
