@@ -204,3 +204,34 @@ def test_edges_beside_leftover_triangles_stay_on_their_chord_when_they_continue_
         assert np.allclose(p, a + s[:, None] * (b - a), atol=1e-14)   # on the line
         assert np.all((s > 0) & (s < 1))                              # and between its ends
     assert not e.linear[uneven].any()
+
+
+@pytest.mark.parametrize("maker", [lambda: H.sheet(), lambda: H.cube(k=5, sphere=True, split=True),
+                                   lambda: H.cube(k=6, sphere=True, split=False), lambda: H.torus(m=12, n=6)])
+def test_nets_computed_together_are_bit_identical_to_nets_computed_alone(maker):
+    """patch_nets batches patches by their grid sizes; no net may depend on the company it is computed in."""
+    from freecad.quadpatch.cad.patchsurface import patch_nets
+    dec = maker()
+    grids = [(p.grid, p.periodic) for p in dec.patches]
+    for scale in (1.0, 0.7):
+        e = build_mesh_edges(dec.vertices, dec.triangles, dec.leftover_triangles, grids=grids, handle_scale=scale)
+        together = patch_nets([p.grid for p in dec.patches], dec.vertices, e, periodic=[p.periodic for p in dec.patches],
+                              scale=scale)
+        for p, net in zip(dec.patches, together):
+            alone = patch_net(p.grid, dec.vertices, e, periodic=p.periodic, scale=scale)
+            assert net.poles.tobytes() == alone.poles.tobytes() and net.poles.shape == alone.poles.shape
+            assert (net.umults, net.vmults) == (alone.umults, alone.vmults)
+
+
+@pytest.mark.parametrize("maker", [H.sheet, lambda: H.cube(k=5, sphere=True), H.torus, H.two_components])
+def test_segments_matched_in_numpy_are_those_of_the_walk(maker, monkeypatch):
+    """assemble() matches side pieces into segments in numpy; the one-piece-at-a-time walk is the reference."""
+    import freecad.quadpatch.cad.topology as topo
+    for degree in (1, 3):
+        fast = assemble(maker(), degree=degree)
+        with monkeypatch.context() as mp:
+            mp.setattr(topo, "_pieces", lambda *a: None)
+            walked = assemble(maker(), degree=degree)
+        assert fast.text == walked.text and fast.face_patch == walked.face_patch
+        assert (fast.segments, fast.free_segments, fast.free_mesh_edges) == \
+            (walked.segments, walked.free_segments, walked.free_mesh_edges)
