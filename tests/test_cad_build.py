@@ -204,7 +204,7 @@ def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
         sv = _central(tuple(s.getVMultiplicities()))
         free = np.zeros(P.shape[:2], bool)
         free[1:-1, 1:-1] = True
-        free[np.ix_(su[1], sv[1])] = False
+        free[np.ix_(su[2], sv[2])] = False
         assert free.any() and np.all(np.abs(P[free] / qc - np.round(P[free] / qc)) < 1e-3)
         checked += 1
     assert checked == r["patches"]
