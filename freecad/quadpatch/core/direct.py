@@ -47,13 +47,21 @@ def _edge_k(T, t, p, q):
     return 0
 
 
-def _edge_index(tv, p, q):
-    """Local index k of edge {p, q} in triangle tv (edge k = tv[k], tv[k+1])."""
-    for k in range(3):
-        a, b = tv[k], tv[(k + 1) % 3]
-        if (a == p and b == q) or (a == q and b == p):
-            return k
-    raise AssertionError("edge not in triangle")
+def _end_edge(T, c, u, wv):
+    """(triangle, local edge) of the new side edge u - wv of cell c: it lies in
+    c's first triangle if wv is that triangle's apex, else in its second."""
+    t = c[2]
+    b = 3 * t
+    if wv != T[b] and wv != T[b + 1] and wv != T[b + 2]:
+        t = c[3]
+        b = 3 * t
+    x = T[b]
+    if x != u and x != wv:
+        return t, 1
+    x = T[b + 1]
+    if x != u and x != wv:
+        return t, 2
+    return t, 0
 
 
 class Growing:
@@ -96,22 +104,22 @@ class Grower:
         # Flat lists indexed 3*t + k: far cheaper to build than nested lists.
         self.T = topo.tri.ravel().tolist()
         self.NB = topo.nbr.ravel().tolist()
-        qual = np.full((m, 3), INF)
-        qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
-        qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
-        self.Q = qual.ravel().tolist()
+        qual = np.full(3 * m, INF)
+        qual[3 * cand.t[:, 0] + cand.k[:, 0]] = cand.q
+        qual[3 * cand.t[:, 1] + cand.k[:, 1]] = cand.q
+        self.Q = qual.tolist()
         self.cand = cand
         self._rank = None
         # candidates by rank: the two triangles, and the four corners flat
         self.lists = (cand.t[:, 0].tolist(), cand.t[:, 1].tolist(), cand.corners.ravel().tolist())
-        # OPP[t][k]: the vertex of the triangle across edge k that is not on it.
-        nb = topo.nbr
-        across = topo.tri[np.maximum(nb, 0)]                        # (m, 3, 3)
-        e0 = topo.tri
-        e1 = np.roll(topo.tri, -1, axis=1)
-        off = (across != e0[:, :, None]) & (across != e1[:, :, None])
-        opp = np.where(off.any(axis=2), across[np.arange(m)[:, None], np.arange(3)[None, :], off.argmax(axis=2)], -1)
-        self.OPP = np.where(nb >= 0, opp, -1).ravel().tolist()
+        # OPP[3*t + k]: the vertex of the triangle across edge k that is not on
+        # it; the paired edges are exactly topology's edge_tri / edge_local.
+        tri = topo.tri
+        (t0, t1), (k0, k1) = topo.edge_tri.T, topo.edge_local.T
+        opp = np.full(3 * m, -1, dtype=np.int64)
+        opp[3 * t0 + k0] = tri[t1, (k1 + 2) % 3]
+        opp[3 * t1 + k1] = tri[t0, (k0 + 2) % 3]
+        self.OPP = opp.tolist()
         self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
 
     def ranks(self):
@@ -148,55 +156,53 @@ class Grower:
                 return None
             across.append(t)
         opts = []
-        cost = back = None
         backs = [None]
-        for i in range(k):
-            ti = tks[i][0]
-            t = across[i]
+        cost = prev = None
+        for (ti, _), t, u in zip(tks, across, line):
             b = 3 * t
             e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
             x = T[b + (e + 2) % 3]
-            fwd = T[b + e] == line[i]       # edge e runs u -> v inside t
+            fwd = T[b + e] == u             # edge e runs u -> v inside t
             here = []
             e1 = b + (e + 1) % 3            # (v, x) if fwd else (u, x)
             q = Q[e1]
             if q < INF:
                 t2 = NB[e1]
                 if not used[t2]:
-                    y = OPP[e1]
-                    here.append((x, y, t, t2, q) if fwd else (y, x, t, t2, q))
+                    here.append((x, OPP[e1], t, t2, q) if fwd else (OPP[e1], x, t, t2, q))
             e2 = b + (e + 2) % 3            # (x, u) if fwd else (x, v)
             q = Q[e2]
             if q < INF:
                 t2 = NB[e2]
                 if not used[t2]:
-                    y = OPP[e2]
-                    here.append((y, x, t, t2, q) if fwd else (x, y, t, t2, q))
+                    here.append((OPP[e2], x, t, t2, q) if fwd else (x, OPP[e2], t, t2, q))
             if not here:
                 return None
             # Two-state DP along the side: neighbouring cells share a new vertex.
-            if i == 0:
+            if prev is None:
                 cost = [o[4] for o in here]
             else:
-                prev = opts[-1]
                 ncost = []
                 nback = []
                 for o in here:
+                    o0, o2, o3 = o[0], o[2], o[3]
                     best = INF
                     arg = -1
                     s = 0
-                    for p in prev:
+                    for pv in prev:
                         c = cost[s]
-                        if c < best and p[1] == o[0] and p[3] != o[2] and p[2] != o[3] and p[3] != o[3]:
+                        if c < best and pv[1] == o0 and pv[3] != o2 and pv[2] != o3 and pv[3] != o3:
                             best = c
                             arg = s
                         s += 1
                     ncost.append(best + o[4])
                     nback.append(arg)
+                if arg < 0 and (len(nback) == 1 or nback[0] < 0):
+                    return None             # no consistent row: every cost is INF from here on
                 cost = ncost
                 backs.append(nback)
             opts.append(here)
-        back = backs
+            prev = here
         end = 0 if len(cost) == 1 or cost[0] <= cost[1] else 1
         total = cost[end]
         if total == INF:
@@ -206,7 +212,7 @@ class Grower:
         for i in range(k - 1, -1, -1):
             chosen[i] = opts[i][s]
             if i:
-                s = back[i][s]
+                s = backs[i][s]
         w = [chosen[0][0]] + [c[1] for c in chosen]
         if closed and w[0] != w[-1]:
             return False
@@ -256,10 +262,11 @@ class Grower:
         that no row can be laid across the side (extend() gave None), which
         stays true while the side is unchanged.
         """
-        closed = p.periodic[1] if side == TOP or side == BOTTOM else p.periodic[0]
         got = cache[side]
         if got is BLOCKED:
             return None
+        closed = p.periodic[1] if side == TOP or side == BOTTOM else p.periodic[0]
+        g = p.grid
         if got is not None:
             used = self.used
             for c in got[1]:
@@ -267,7 +274,20 @@ class Grower:
                     got = None
                     break
         if got is None:
-            got = self.extend(p.sides[side], p.line(side), closed)
+            tks = p.sides[side]
+            if len(tks) == 1:       # one edge: only the side's first vertex is needed
+                got = self._extend1(tks[0], g[0][-1] if side == RIGHT else (g[-1][0] if side == BOTTOM else g[0][0]),
+                                    closed)
+            else:
+                if side == TOP:
+                    line = g[0]
+                elif side == BOTTOM:
+                    line = g[-1]
+                elif side == LEFT:
+                    line = [row[0] for row in g]
+                else:
+                    line = [row[-1] for row in g]
+                got = self.extend(tks, line, closed)
             if not got:
                 if got is None:
                     cache[side] = BLOCKED
@@ -275,7 +295,6 @@ class Grower:
             cache[side] = got
         w, chosen, total = got
         core = w[:-1] if closed else w
-        g = p.grid
         if side == TOP or side == BOTTOM:
             wraps = len(g) >= 3 and w == (g[-1] if side == TOP else g[0])
         else:
@@ -287,23 +306,26 @@ class Grower:
 
     def apply(self, p: Growing, side, w, chosen, wraps, verts):
         T, used = self.T, self.used
-        line = p.line(side)
+        pairs = []
+        far = []            # inner (triangle, edge) of the new far side
         for c in chosen:
-            used[c[2]] = 1
-            used[c[3]] = 1
-        pairs = [(c[2], c[3]) for c in chosen]
-        # Inner (triangle, edge) of the new far side and of the two new side ends.
-        far = [(c[3], _edge_k(T, c[3], c[0], c[1])) for c in chosen]
-
-        def end_edge(i, c, wv):
-            # edge line[i] - wv lies in t (if wv is t's apex) or in t2
-            t = c[2]
-            b = 3 * t
-            tri = t if wv == T[b] or wv == T[b + 1] or wv == T[b + 2] else c[3]
-            return tri, _edge_k(T, tri, line[i], wv)
-
-        first = end_edge(0, chosen[0], w[0])
-        last = end_edge(len(line) - 1, chosen[-1], w[-1])
+            t, t2 = c[2], c[3]
+            used[t] = 1
+            used[t2] = 1
+            pairs.append((t, t2))
+            far.append((t2, _edge_k(T, t2, c[0], c[1])))
+        # ... and of the two new side ends (from the side's first and last vertex)
+        g = p.grid
+        if side == TOP:
+            u0, u1 = g[0][0], g[0][-1]
+        elif side == BOTTOM:
+            u0, u1 = g[-1][0], g[-1][-1]
+        elif side == LEFT:
+            u0, u1 = g[0][0], g[-1][0]
+        else:
+            u0, u1 = g[0][-1], g[-1][-1]
+        first = _end_edge(T, chosen[0], u0, w[0])
+        last = _end_edge(T, chosen[-1], u1, w[-1])
         g, cells, sides = p.grid, p.cells, p.sides
         if side == TOP:
             g.insert(0, w)
@@ -346,9 +368,17 @@ class Grower:
         if take:
             self.used[t0] = 1
             self.used[t1] = 1
-        v0, v1 = T[3 * t0:3 * t0 + 3], T[3 * t1:3 * t1 + 3]
-        sides = [[(t1, _edge_index(v1, a, d))], [(t1, _edge_index(v1, d, b))],
-                 [(t0, _edge_index(v0, c, b))], [(t0, _edge_index(v0, a, c))]]
+        # t0 holds the diagonal as its edge a -> b (then b -> c, c -> a); d is t1's apex.
+        b0 = 3 * t0
+        k0 = 0 if T[b0] == a else (1 if T[b0 + 1] == a else 2)
+        b1 = 3 * t1
+        j = 0 if T[b1] == d else (1 if T[b1 + 1] == d else 2)
+        jn, jp = (j + 1) % 3, (j + 2) % 3        # edges d -> next and prev -> d of t1
+        if T[b1 + jn] == a:
+            ad, db = j, jp
+        else:
+            ad, db = jp, j
+        sides = [[(t1, ad)], [(t1, db)], [(t0, (k0 + 1) % 3)], [(t0, (k0 + 2) % 3)]]
         return Growing([[a, d], [c, b]], [[(t0, t1)]], [False, False], sides)
 
     def grow(self, p: Growing) -> Growing:
