@@ -276,6 +276,11 @@ class Grower:
         if got is None:
             tks = p.sides[side]
             if len(tks) == 1:       # one edge: only the side's first vertex is needed
+                ti, ki = tks[0]
+                t = self.NB[3 * ti + ki]
+                if t < 0 or self.used[t]:
+                    cache[side] = BLOCKED
+                    return None
                 got = self._extend1(tks[0], g[0][-1] if side == RIGHT else (g[-1][0] if side == BOTTOM else g[0][0]),
                                     closed)
             else:

@@ -28,7 +28,7 @@ from typing import List
 
 import numpy as np
 
-from .direct import BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, grow_all, to_patches
+from .direct import BLOCKED, BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, grow_all, to_patches
 from .model import Patch
 from .quality import Candidates
 from .topology import Topology
@@ -91,6 +91,12 @@ def _children(g: Grower, p: Growing, pkey: int, rows, local, known):
             used[c[2]] = used[c[3]] = 0
         inherit = [None] * 4
         inherit[(side + 2) % 4] = rows[(side + 2) % 4]
+        # A side where no row fits still has none with one more edge and more
+        # triangles used (its failing cells, or run of cells, are still there).
+        if rows[(side + 1) % 4] is BLOCKED:
+            inherit[(side + 1) % 4] = BLOCKED
+        if rows[(side + 3) % 4] is BLOCKED:
+            inherit[(side + 3) % 4] = BLOCKED
         out.append((q, key, inherit))
     for t in tris:
         used[t] = 0
@@ -115,38 +121,41 @@ def pack(rects, values, incumbent, node_cap=ZONE_NODES):
         by_low[(r & -r).bit_length() - 1].append(k)
     for lst in by_low:
         lst.sort(key=lambda k: -values[k])
+    opts = [[(rects[k], values[k], k) for k in lst] for lst in by_low]
     dens = max((values[k] / rects[k].bit_count() for k in range(len(rects))), default=0.0)
     big = max((r.bit_count() for r in rects), default=1)
+    # every rect is worth at most dens per triangle and at most |R| - 1: with
+    # f triangles free, at most bound[f] more can be gained
+    bound = [min(dens * f, f - (f + big - 1) // big) for f in range(n + 1)]
     full = 0
     for r in rects:
         full |= r
-    best = [incumbent[0], list(incumbent[1])]
-    nodes = [0]
+    best_val, best_set = incumbent[0], list(incumbent[1])
+    nodes = 0
 
     def rec(covered, val, chosen):
-        if nodes[0] >= node_cap:
-            return
-        nodes[0] += 1
-        free = full & ~covered
-        if not free:
-            if val > best[0] + 1e-9:
-                best[0], best[1] = val, list(chosen)
-            return
-        f = free.bit_count()
-        # every rect is worth at most dens per triangle and at most |R| - 1
-        if val + min(dens * f, f - (f + big - 1) // big) <= best[0] + 1e-9:
-            return
-        low = free & -free
-        for k in by_low[low.bit_length() - 1]:
-            r = rects[k]
-            if not r & covered:
-                chosen.append(k)
-                rec(covered | r, val + values[k], chosen)
-                chosen.pop()
-        rec(covered | low, val, chosen)
+        nonlocal nodes, best_val, best_set
+        while True:                 # the loop is the last branch: the lowest free triangle left over
+            if nodes >= node_cap:
+                return
+            nodes += 1
+            free = full & ~covered
+            if not free:
+                if val > best_val + 1e-9:
+                    best_val, best_set = val, list(chosen)
+                return
+            if val + bound[free.bit_count()] <= best_val + 1e-9:
+                return
+            low = free & -free
+            for r, v, k in opts[low.bit_length() - 1]:
+                if not r & covered:
+                    chosen.append(k)
+                    rec(covered | r, val + v, chosen)
+                    chosen.pop()
+            covered |= low
 
     rec(0, 0.0, [])
-    return best[0], best[1], nodes[0]
+    return best_val, best_set, nodes
 
 
 def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTOVER_PRICE,
