@@ -155,60 +155,71 @@ class Grower:
             if t < 0 or used[t]:
                 return None
             across.append(t)
+        # Two-state DP along the side: neighbouring cells share a new vertex.
+        # Per cell, option A pairs t across the edge after the side edge, B
+        # across the edge before it (either may be missing: None, cost INF);
+        # ties go to A, and to the earlier predecessor, as everywhere.
         opts = []
         backs = [None]
-        cost = prev = None
+        pA = pB = None
+        cA = cB = INF
         for (ti, _), t, u in zip(tks, across, line):
             b = 3 * t
             e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
             x = T[b + (e + 2) % 3]
             fwd = T[b + e] == u             # edge e runs u -> v inside t
-            here = []
+            oA = oB = None
             e1 = b + (e + 1) % 3            # (v, x) if fwd else (u, x)
             q = Q[e1]
             if q < INF:
                 t2 = NB[e1]
                 if not used[t2]:
-                    here.append((x, OPP[e1], t, t2, q) if fwd else (OPP[e1], x, t, t2, q))
+                    oA = (x, OPP[e1], t, t2, q) if fwd else (OPP[e1], x, t, t2, q)
             e2 = b + (e + 2) % 3            # (x, u) if fwd else (x, v)
             q = Q[e2]
             if q < INF:
                 t2 = NB[e2]
                 if not used[t2]:
-                    here.append((OPP[e2], x, t, t2, q) if fwd else (x, OPP[e2], t, t2, q))
-            if not here:
-                return None
-            # Two-state DP along the side: neighbouring cells share a new vertex.
-            if prev is None:
-                cost = [o[4] for o in here]
+                    oB = (OPP[e2], x, t, t2, q) if fwd else (x, OPP[e2], t, t2, q)
+            if oA is None:
+                if oB is None:
+                    return None
+            if pA is None and pB is None:   # the first cell
+                nA = INF if oA is None else oA[4]
+                nB = INF if oB is None else oB[4]
             else:
-                ncost = []
-                nback = []
-                for o in here:
-                    o0, o2, o3 = o[0], o[2], o[3]
+                bA = bB = -1
+                nA = nB = INF
+                if oA is not None:
+                    w0, t2 = oA[0], oA[3]
                     best = INF
-                    arg = -1
-                    s = 0
-                    for pv in prev:
-                        c = cost[s]
-                        if c < best and pv[1] == o0 and pv[3] != o2 and pv[2] != o3 and pv[3] != o3:
-                            best = c
-                            arg = s
-                        s += 1
-                    ncost.append(best + o[4])
-                    nback.append(arg)
-                if arg < 0 and (len(nback) == 1 or nback[0] < 0):
+                    if cA < best and pA[1] == w0 and pA[3] != t and pA[2] != t2 and pA[3] != t2:
+                        best = cA
+                        bA = 0
+                    if cB < best and pB[1] == w0 and pB[3] != t and pB[2] != t2 and pB[3] != t2:
+                        best = cB
+                        bA = 1
+                    nA = best + oA[4]
+                if oB is not None:
+                    w0, t2 = oB[0], oB[3]
+                    best = INF
+                    if cA < best and pA[1] == w0 and pA[3] != t and pA[2] != t2 and pA[3] != t2:
+                        best = cA
+                        bB = 0
+                    if cB < best and pB[1] == w0 and pB[3] != t and pB[2] != t2 and pB[3] != t2:
+                        best = cB
+                        bB = 1
+                    nB = best + oB[4]
+                if bA < 0 and bB < 0:
                     return None             # no consistent row: every cost is INF from here on
-                cost = ncost
-                backs.append(nback)
-            opts.append(here)
-            prev = here
-        end = 0 if len(cost) == 1 or cost[0] <= cost[1] else 1
-        total = cost[end]
+                backs.append((bA, bB))
+            opts.append((oA, oB))
+            pA, pB, cA, cB = oA, oB, nA, nB
+        s = 0 if cA <= cB else 1
+        total = cA if s == 0 else cB
         if total == INF:
             return None
         chosen = [None] * k
-        s = end
         for i in range(k - 1, -1, -1):
             chosen[i] = opts[i][s]
             if i:
