@@ -321,15 +321,33 @@ class Grower:
         return total / len(chosen), w, chosen, wraps
 
     def apply(self, p: Growing, side, w, chosen, wraps, verts):
-        T, used = self.T, self.used
+        """Lay the row (w, chosen) across side: its triangles become used and
+        its vertices join verts (the patch's vertex set)."""
+        used = self.used
+        for c in chosen:
+            used[c[2]] = 1
+            used[c[3]] = 1
+        self.add_row(p, side, w, chosen, wraps)
+        if not wraps:
+            verts.update(w[:-1] if (p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]) else w)
+
+    def add_row(self, p: Growing, side, w, chosen, wraps):
+        """p's grid, cells, sides and periodicity with the row added (no used
+        triangles or vertex set touched: the zone listing's children)."""
+        T = self.T
         pairs = []
         far = []            # inner (triangle, edge) of the new far side
         for c in chosen:
-            t, t2 = c[2], c[3]
-            used[t] = 1
-            used[t2] = 1
-            pairs.append((t, t2))
-            far.append((t2, _edge_k(T, t2, c[0], c[1])))
+            t2 = c[3]
+            pairs.append((c[2], t2))
+            # _edge_k(T, t2, c[0], c[1]) inline
+            b = 3 * t2
+            x = T[b]
+            if x != c[0] and x != c[1]:
+                far.append((t2, 1))
+            else:
+                x = T[b + 1]
+                far.append((t2, 2) if x != c[0] and x != c[1] else (t2, 0))
         # ... and of the two new side ends (from the side's first and last vertex)
         g = p.grid
         if side == TOP:
@@ -373,8 +391,6 @@ class Grower:
             sides[BOTTOM].append(last)
         if wraps:
             p.periodic[0 if side in (TOP, BOTTOM) else 1] = True
-        else:
-            verts.update(w[:-1] if (p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]) else w)
 
     # ------------------------------------------------------------------ one patch
     def seed(self, t0, t1, corners, take=True) -> Growing:

@@ -34,6 +34,7 @@ from .quality import Candidates
 from .topology import Topology
 
 INF = math.inf
+SIDES = (TOP, RIGHT, BOTTOM, LEFT)
 # Price of one leftover triangle, in patches.  1 = fewest CAD faces; the
 # default (between 1/4 and 1/2) drops 1x1 patches but keeps 1x2 ones, which
 # gives the fewest patches for the coverage the issue asks for.
@@ -55,40 +56,37 @@ def _tris(p: Growing):
     return [t for row in p.cells for c in row for t in c]
 
 
-def _copy(p: Growing) -> Growing:
-    return Growing([r[:] for r in p.grid], [r[:] for r in p.cells], p.periodic[:], [s[:] for s in p.sides])
-
-
-def _children(g: Grower, p: Growing, pkey: int, rows, local, known):
+def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
     """(child, key, rows) for p grown by one best row on each side that can
     take one, skipping children whose triangle set (key) is already known.
     rows is p's row cache (see Grower.try_side); a child inherits the row of
-    the side opposite the one it grew on, whose vertices it keeps.  p's
-    triangles are free on entry and on return."""
+    the side opposite the one it grew on, whose vertices it keeps; bit maps
+    the zone's triangles to their bits in the keys.  p's triangles are free
+    on entry and on return."""
     used = g.used
-    tris = _tris(p)
+    tris = [t for row in p.cells for c in row for t in c]
     for t in tris:
         used[t] = 1
     verts = {x for row in p.grid for x in row}
     per0, per1 = p.periodic
+    try_side = g.try_side
     gots = []
-    for side in (TOP, RIGHT, BOTTOM, LEFT):
-        if per0 and (side == TOP or side == BOTTOM) or per1 and (side == LEFT or side == RIGHT):
-            continue
-        got = g.try_side(p, side, verts, rows)
-        if got is not None:
-            gots.append((side, got))
+    for side in ((() if per1 else (RIGHT, LEFT)) if per0 else ((TOP, BOTTOM) if per1 else SIDES)):
+        if rows[side] is not BLOCKED:
+            got = try_side(p, side, verts, rows)
+            if got is not None:
+                gots.append((side, got))
+    for t in tris:
+        used[t] = 0
     out = []
     for side, got in gots:
         key = pkey
         for c in got[2]:
-            key |= (1 << local[c[2]]) | (1 << local[c[3]])
+            key |= bit[c[2]] | bit[c[3]]
         if key in known:
             continue
-        q = _copy(p)
-        g.apply(q, side, got[1], got[2], got[3], set())   # q's own vertex set is made when it is grown
-        for c in got[2]:
-            used[c[2]] = used[c[3]] = 0
+        q = Growing([r[:] for r in p.grid], [r[:] for r in p.cells], p.periodic[:], [s[:] for s in p.sides])
+        g.add_row(q, side, got[1], got[2], got[3])
         inherit = [None] * 4
         inherit[(side + 2) % 4] = rows[(side + 2) % 4]
         # A side where no row fits still has none with one more edge and more
@@ -98,8 +96,6 @@ def _children(g: Grower, p: Growing, pkey: int, rows, local, known):
         if rows[(side + 3) % 4] is BLOCKED:
             inherit[(side + 3) % 4] = BLOCKED
         out.append((q, key, inherit))
-    for t in tris:
-        used[t] = 0
     return out
 
 
@@ -210,12 +206,12 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
             if worth(orig[0]):      # a lone patch filling its zone: nothing to gain
                 out.append(orig[0])
             continue
-        local = {t: i for i, t in enumerate(comp)}
+        bit = {t: 1 << i for i, t in enumerate(comp)}
 
         def key_of(p):
             key = 0
             for t in _tris(p):
-                key |= 1 << local[t]
+                key |= bit[t]
             return key
 
         rects = {}
@@ -227,14 +223,14 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
                     continue
                 a, b = T0[r], T1[r]
                 if (a == t or b == t) and not used[a] and not used[b]:
-                    key = (1 << local[a]) | (1 << local[b])
+                    key = bit[a] | bit[b]
                     if key not in rects:
                         p = g.seed(a, b, corners[4 * r:4 * r + 4], take=False)
                         rects[key] = p
                         frontier.append((p, key, [None] * 4))
         over = False
         while frontier and not over:
-            for q, key, rows in _children(g, *frontier.pop(), local, rects):
+            for q, key, rows in _children(g, *frontier.pop(), bit, rects):
                 if key not in rects:
                     rects[key] = q
                     frontier.append((q, key, rows))
