@@ -326,3 +326,25 @@ def test_duplicate_points_on_a_seam_are_one_vertex_for_patches_and_triangles():
         for i in range(g.shape[0] - 1):
             for j in range(g.shape[1]):
                 assert tuple(sorted((g[i, j], g[i + 1, j]))) in edges
+
+
+# ----------------------------------------------------------------- the garbage collector
+
+def test_decompose_pauses_the_garbage_collector_and_restores_it():
+    import gc
+
+    v, t = meshgen.grid(6, 7)
+    seen = []
+    assert gc.isenabled()
+    decompose(v, t, method="improved", progress=lambda stage, f: seen.append(gc.isenabled()))
+    assert seen and not any(seen)
+    assert gc.isenabled()
+    with pytest.raises(MeshError):          # restored on errors too
+        decompose(v, t[:, :2])
+    assert gc.isenabled()
+    gc.disable()                             # and left off when the caller had it off
+    try:
+        decompose(v, t)
+        assert not gc.isenabled()
+    finally:
+        gc.enable()

@@ -1,6 +1,7 @@
 """decompose(): the paper's three stages, timed, with the checks it omits."""
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import replace
 from typing import Callable, Optional
@@ -78,7 +79,23 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
     ``progress(stage, fraction)`` is called as stages finish.
 
     Raises :class:`MeshError` (a ``ValueError``) for input it cannot use.
+
+    Python's cyclic garbage collector is paused meanwhile: the core makes
+    millions of small lists and tuples but no reference cycles worth
+    collecting, and the collector's passes over them cost the improved
+    method about 15 % of its time on the bunny (none of its output).
     """
+    paused = gc.isenabled()
+    if paused:
+        gc.disable()
+    try:
+        return _decompose(vertices, triangles, params, progress, overrides)
+    finally:
+        if paused:
+            gc.enable()
+
+
+def _decompose(vertices, triangles, params, progress, overrides):
     p = make_params(params, **overrides)
     seconds = {}
     clock = time.perf_counter()
