@@ -454,7 +454,7 @@ class Grower:
 
     def grow(self, p: Growing) -> Growing:
         """Extend p row by row until no side can take another row."""
-        verts = {x for row in p.grid for x in row}
+        verts = set().union(*p.grid)
         blocked = [False] * 4
         cache = [None] * 4
         states = [None] * 4

@@ -24,6 +24,7 @@ folds.py).
 from __future__ import annotations
 
 import math
+from itertools import chain
 from typing import List
 
 import numpy as np
@@ -53,7 +54,7 @@ ZONE_NODES = 2000
 # ---------------------------------------------------------------------------- growth
 
 def _tris(p: Growing):
-    return [t for row in p.cells for c in row for t in c]
+    return list(chain.from_iterable(chain.from_iterable(p.cells)))
 
 
 def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
@@ -64,10 +65,10 @@ def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
     the zone's triangles to their bits in the keys.  p's triangles are free
     on entry and on return."""
     used = g.used
-    tris = [t for row in p.cells for c in row for t in c]
+    tris = list(chain.from_iterable(chain.from_iterable(p.cells)))
     for t in tris:
         used[t] = 1
-    verts = {x for row in p.grid for x in row}
+    verts = set().union(*p.grid)
     per0, per1 = p.periodic
     try_side = g.try_side
     gots = []
@@ -85,7 +86,8 @@ def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
             key |= bit[c[2]] | bit[c[3]]
         if key in known:
             continue
-        q = Growing([r[:] for r in p.grid], [r[:] for r in p.cells], p.periodic[:], [s[:] for s in p.sides])
+        q = Growing(list(map(list.copy, p.grid)), list(map(list.copy, p.cells)), p.periodic[:],
+                    list(map(list.copy, p.sides)))
         g.add_row(q, side, got[1], got[2], got[3])
         inherit = [None] * 4
         inherit[(side + 2) % 4] = rows[(side + 2) % 4]
