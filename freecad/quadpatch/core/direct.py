@@ -19,6 +19,7 @@ perimeter).
 from __future__ import annotations
 
 import math
+from operator import itemgetter
 from typing import List
 
 import numpy as np
@@ -33,6 +34,7 @@ ROUND_ROBIN_ABOVE = 48
 TOP, RIGHT, BOTTOM, LEFT = range(4)
 # Row-cache marker: no row can be laid across this side (see Grower.try_side).
 BLOCKED = ()
+_FIRST, _LAST = itemgetter(0), itemgetter(-1)
 
 
 def _edge_k(T, t, p, q):
@@ -335,9 +337,9 @@ class Grower:
                 elif side == BOTTOM:
                     line = g[-1]
                 elif side == LEFT:
-                    line = [row[0] for row in g]
+                    line = list(map(_FIRST, g))
                 else:
-                    line = [row[-1] for row in g]
+                    line = list(map(_LAST, g))
                 if states is None:
                     got = self.extend(tks, line, closed)
                 else:
