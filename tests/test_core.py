@@ -348,3 +348,20 @@ def test_decompose_pauses_the_garbage_collector_and_restores_it():
         assert not gc.isenabled()
     finally:
         gc.enable()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_decompose_leaves_no_reference_cycles(method):
+    """With the collector paused, cycles would pile up until the call ends."""
+    import gc
+
+    v, t = meshgen.curved_grid(20, 24, seed=2)
+    v = meshgen.perturb(v, 0.25, seed=2)
+    gc.collect()
+    gc.disable()
+    try:
+        dec = decompose(v, t, method=method)
+        assert gc.collect() == 0
+    finally:
+        gc.enable()
+    assert dec.patches

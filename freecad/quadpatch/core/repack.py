@@ -153,6 +153,7 @@ def pack(rects, values, incumbent, node_cap=ZONE_NODES):
             covered |= low
 
     rec(0, 0.0, [])
+    del rec                         # no reference cycle (rec -> its cell -> rec) left for the collector
     return best_val, best_set, nodes
 
 
