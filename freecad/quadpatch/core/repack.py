@@ -57,6 +57,11 @@ def _tris(p: Growing):
     return list(chain.from_iterable(chain.from_iterable(p.cells)))
 
 
+def _copy(p: Growing) -> Growing:
+    return Growing(list(map(list.copy, p.grid)), list(map(list.copy, p.cells)), p.periodic[:],
+                   list(map(list.copy, p.sides)))
+
+
 def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
     """(child, key, rows) for p grown by one best row on each side that can
     take one, skipping children whose triangle set (key) is already known.
@@ -86,8 +91,7 @@ def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
             key |= bit[c[2]] | bit[c[3]]
         if key in known:
             continue
-        q = Growing(list(map(list.copy, p.grid)), list(map(list.copy, p.cells)), p.periodic[:],
-                    list(map(list.copy, p.sides)))
+        q = _copy(p)
         g.add_row(q, side, got[1], got[2], got[3])
         inherit = [None] * 4
         inherit[(side + 2) % 4] = rows[(side + 2) % 4]
