@@ -24,7 +24,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from .direct import Grower, Growing, _edge_index
+from .direct import Grower, Growing
 
 INF = math.inf
 # Strip shifts on one augmenting path, and search nodes per leftover triangle.
@@ -139,6 +139,15 @@ def strip_from_sequence(g: Grower, seq) -> Optional[Growing]:
         return None
     cells = [[(seq[2 * j], seq[2 * j + 1]) for j in range(k)]]
     return growing_from([top, bot], cells, T)
+
+
+def _edge_index(tv, p, q):
+    """Local index k of edge {p, q} in triangle tv (edge k = tv[k], tv[k+1])."""
+    for k in range(3):
+        a, b = tv[k], tv[(k + 1) % 3]
+        if (a == p and b == q) or (a == q and b == p):
+            return k
+    raise AssertionError("edge not in triangle")
 
 
 def growing_from(grid, cells, T) -> Growing:
@@ -347,6 +356,7 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
                 break
     if stats is not None:
         stats.update(counts)
+    del search  # a recursive closure is a reference cycle, and decompose() runs with the collector paused
     return grown
 
 

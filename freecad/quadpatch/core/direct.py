@@ -19,6 +19,7 @@ perimeter).
 from __future__ import annotations
 
 import math
+from operator import itemgetter
 from typing import List
 
 import numpy as np
@@ -33,6 +34,7 @@ ROUND_ROBIN_ABOVE = 48
 TOP, RIGHT, BOTTOM, LEFT = range(4)
 # Row-cache marker: no row can be laid across this side (see Grower.try_side).
 BLOCKED = ()
+_FIRST, _LAST = itemgetter(0), itemgetter(-1)
 
 
 def _edge_k(T, t, p, q):
@@ -47,13 +49,21 @@ def _edge_k(T, t, p, q):
     return 0
 
 
-def _edge_index(tv, p, q):
-    """Local index k of edge {p, q} in triangle tv (edge k = tv[k], tv[k+1])."""
-    for k in range(3):
-        a, b = tv[k], tv[(k + 1) % 3]
-        if (a == p and b == q) or (a == q and b == p):
-            return k
-    raise AssertionError("edge not in triangle")
+def _end_edge(T, c, u, wv):
+    """(triangle, local edge) of the new side edge u - wv of cell c: it lies in
+    c's first triangle if wv is that triangle's apex, else in its second."""
+    t = c[2]
+    b = 3 * t
+    if wv != T[b] and wv != T[b + 1] and wv != T[b + 2]:
+        t = c[3]
+        b = 3 * t
+    x = T[b]
+    if x != u and x != wv:
+        return t, 1
+    x = T[b + 1]
+    if x != u and x != wv:
+        return t, 2
+    return t, 0
 
 
 class Growing:
@@ -96,23 +106,24 @@ class Grower:
         # Flat lists indexed 3*t + k: far cheaper to build than nested lists.
         self.T = topo.tri.ravel().tolist()
         self.NB = topo.nbr.ravel().tolist()
-        qual = np.full((m, 3), INF)
-        qual[cand.t[:, 0], cand.k[:, 0]] = cand.q
-        qual[cand.t[:, 1], cand.k[:, 1]] = cand.q
-        self.Q = qual.ravel().tolist()
+        qual = np.full(3 * m, INF)
+        qual[3 * cand.t[:, 0] + cand.k[:, 0]] = cand.q
+        qual[3 * cand.t[:, 1] + cand.k[:, 1]] = cand.q
+        self.Q = qual.tolist()
         self.cand = cand
         self._rank = None
         # candidates by rank: the two triangles, and the four corners flat
         self.lists = (cand.t[:, 0].tolist(), cand.t[:, 1].tolist(), cand.corners.ravel().tolist())
-        # OPP[t][k]: the vertex of the triangle across edge k that is not on it.
-        nb = topo.nbr
-        across = topo.tri[np.maximum(nb, 0)]                        # (m, 3, 3)
-        e0 = topo.tri
-        e1 = np.roll(topo.tri, -1, axis=1)
-        off = (across != e0[:, :, None]) & (across != e1[:, :, None])
-        opp = np.where(off.any(axis=2), across[np.arange(m)[:, None], np.arange(3)[None, :], off.argmax(axis=2)], -1)
-        self.OPP = np.where(nb >= 0, opp, -1).ravel().tolist()
+        # OPP[3*t + k]: the vertex of the triangle across edge k that is not on
+        # it; the paired edges are exactly topology's edge_tri / edge_local.
+        tri = topo.tri
+        (t0, t1), (k0, k1) = topo.edge_tri.T, topo.edge_local.T
+        opp = np.full(3 * m, -1, dtype=np.int64)
+        opp[3 * t0 + k0] = tri[t1, (k1 + 2) % 3]
+        opp[3 * t1 + k1] = tri[t0, (k0 + 2) % 3]
+        self.OPP = opp.tolist()
         self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
+        self.state = None
 
     def ranks(self):
         """RANK[3*t + k]: rank of the candidate quad across edge k of t, or -1
@@ -127,7 +138,7 @@ class Grower:
         return self._rank
 
     # ------------------------------------------------------------------ one row
-    def extend(self, tks, line, closed):
+    def extend(self, tks, line, closed, state=None):
         """Best new row across a side; None when no row can be laid (nor
         can one once more triangles are used), False when the best row
         cannot be used (it would not close, or holds a triangle twice).
@@ -136,77 +147,106 @@ class Grower:
         side's vertices.  Returns (w, chosen, total Q) where w are the new
         vertices (one per side vertex) and chosen holds per new cell
         (w_left, w_right, t, t2, q).
+
+        Afterwards self.state holds the DP's state when its pass over the
+        side was complete (else None).  Passed back as ``state`` for the same
+        side with one more edge at its end, the DP goes on from it instead
+        of starting again -- if, as the caller guarantees, no triangle was
+        freed since, and if none it looked at was used since (checked here),
+        which makes the result the same as from scratch.
         """
-        T, NB, Q, OPP, used = self.T, self.NB, self.Q, self.OPP, self.used
+        NB, used = self.NB, self.used
+        self.state = None
         k = len(tks)
         if k == 1:
             return self._extend1(tks[0], line[0], closed)
-        across = []
-        for ti, ki in tks:                  # cheap test first: the row's first triangles are free
+        if state is not None and state[0] == k - 1 and self._state_holds(state):
+            _, across, opts, backs, pA, pB, cA, cB = state
+            ti, ki = tks[-1]
             t = NB[3 * ti + ki]
             if t < 0 or used[t]:
                 return None
             across.append(t)
-        opts = []
-        cost = back = None
-        backs = [None]
-        for i in range(k):
-            ti = tks[i][0]
-            t = across[i]
+            cells = zip(tks[-1:], across[-1:], line[-2:-1])
+        else:
+            across = []
+            for ti, ki in tks:                  # cheap test first: the row's first triangles are free
+                t = NB[3 * ti + ki]
+                if t < 0 or used[t]:
+                    return None
+                across.append(t)
+            # Two-state DP along the side: neighbouring cells share a new vertex.
+            # Per cell, option A pairs t across the edge after the side edge, B
+            # across the edge before it (either may be missing: None, cost INF);
+            # ties go to A, and to the earlier predecessor, as everywhere.
+            opts = []
+            backs = [None]
+            pA = pB = None
+            cA = cB = INF
+            cells = zip(tks, across, line)
+        T, Q, OPP = self.T, self.Q, self.OPP
+        for (ti, _), t, u in cells:
             b = 3 * t
             e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
             x = T[b + (e + 2) % 3]
-            fwd = T[b + e] == line[i]       # edge e runs u -> v inside t
-            here = []
+            fwd = T[b + e] == u             # edge e runs u -> v inside t
+            oA = oB = None
             e1 = b + (e + 1) % 3            # (v, x) if fwd else (u, x)
             q = Q[e1]
             if q < INF:
                 t2 = NB[e1]
                 if not used[t2]:
-                    y = OPP[e1]
-                    here.append((x, y, t, t2, q) if fwd else (y, x, t, t2, q))
+                    oA = (x, OPP[e1], t, t2, q) if fwd else (OPP[e1], x, t, t2, q)
             e2 = b + (e + 2) % 3            # (x, u) if fwd else (x, v)
             q = Q[e2]
             if q < INF:
                 t2 = NB[e2]
                 if not used[t2]:
-                    y = OPP[e2]
-                    here.append((y, x, t, t2, q) if fwd else (x, y, t, t2, q))
-            if not here:
-                return None
-            # Two-state DP along the side: neighbouring cells share a new vertex.
-            if i == 0:
-                cost = [o[4] for o in here]
+                    oB = (OPP[e2], x, t, t2, q) if fwd else (x, OPP[e2], t, t2, q)
+            if oA is None:
+                if oB is None:
+                    return None
+            if pA is None and pB is None:   # the first cell
+                nA = INF if oA is None else oA[4]
+                nB = INF if oB is None else oB[4]
             else:
-                prev = opts[-1]
-                ncost = []
-                nback = []
-                for o in here:
+                bA = bB = -1
+                nA = nB = INF
+                if oA is not None:
+                    w0, t2 = oA[0], oA[3]
                     best = INF
-                    arg = -1
-                    s = 0
-                    for p in prev:
-                        c = cost[s]
-                        if c < best and p[1] == o[0] and p[3] != o[2] and p[2] != o[3] and p[3] != o[3]:
-                            best = c
-                            arg = s
-                        s += 1
-                    ncost.append(best + o[4])
-                    nback.append(arg)
-                cost = ncost
-                backs.append(nback)
-            opts.append(here)
-        back = backs
-        end = 0 if len(cost) == 1 or cost[0] <= cost[1] else 1
-        total = cost[end]
+                    if cA < best and pA[1] == w0 and pA[3] != t and pA[2] != t2 and pA[3] != t2:
+                        best = cA
+                        bA = 0
+                    if cB < best and pB[1] == w0 and pB[3] != t and pB[2] != t2 and pB[3] != t2:
+                        best = cB
+                        bA = 1
+                    nA = best + oA[4]
+                if oB is not None:
+                    w0, t2 = oB[0], oB[3]
+                    best = INF
+                    if cA < best and pA[1] == w0 and pA[3] != t and pA[2] != t2 and pA[3] != t2:
+                        best = cA
+                        bB = 0
+                    if cB < best and pB[1] == w0 and pB[3] != t and pB[2] != t2 and pB[3] != t2:
+                        best = cB
+                        bB = 1
+                    nB = best + oB[4]
+                if bA < 0 and bB < 0:
+                    return None             # no consistent row: every cost is INF from here on
+                backs.append((bA, bB))
+            opts.append((oA, oB))
+            pA, pB, cA, cB = oA, oB, nA, nB
+        self.state = (k, across, opts, backs, pA, pB, cA, cB)
+        s = 0 if cA <= cB else 1
+        total = cA if s == 0 else cB
         if total == INF:
             return None
         chosen = [None] * k
-        s = end
         for i in range(k - 1, -1, -1):
             chosen[i] = opts[i][s]
             if i:
-                s = back[i][s]
+                s = backs[i][s]
         w = [chosen[0][0]] + [c[1] for c in chosen]
         if closed and w[0] != w[-1]:
             return False
@@ -214,6 +254,17 @@ class Grower:
         if len(set(tris)) != len(tris):
             return False
         return w, chosen, total
+
+    def _state_holds(self, state):
+        """Are all triangles the DP state looked at and found free still free?"""
+        used = self.used
+        for t in state[1]:
+            if used[t]:
+                return False
+        for oA, oB in state[2]:
+            if oA is not None and used[oA[3]] or oB is not None and used[oB[3]]:
+                return False
+        return True
 
     def _extend1(self, tk, u, closed):
         """extend() for a one-edge side: the better of the (at most) two cells."""
@@ -248,18 +299,20 @@ class Grower:
             return False
         return w, [best], best[4]
 
-    def try_side(self, p: Growing, side, verts, cache):
+    def try_side(self, p: Growing, side, verts, cache, states=None):
         """(mean Q, w, chosen, wraps) for a new row across side, or None.
 
         cache[side] keeps the last row computed for an unchanged side; it is
         reused while all its triangles are still free.  BLOCKED there means
         that no row can be laid across the side (extend() gave None), which
-        stays true while the side is unchanged.
+        stays true while the side is unchanged.  states[side], if given, is
+        the DP state of the last row computed for the side (see extend()).
         """
-        closed = p.periodic[1] if side == TOP or side == BOTTOM else p.periodic[0]
         got = cache[side]
         if got is BLOCKED:
             return None
+        closed = p.periodic[1] if side == TOP or side == BOTTOM else p.periodic[0]
+        g = p.grid
         if got is not None:
             used = self.used
             for c in got[1]:
@@ -267,7 +320,31 @@ class Grower:
                     got = None
                     break
         if got is None:
-            got = self.extend(p.sides[side], p.line(side), closed)
+            tks = p.sides[side]
+            if len(tks) == 1:       # one edge: only the side's first vertex is needed
+                ti, ki = tks[0]
+                t = self.NB[3 * ti + ki]
+                if t < 0 or self.used[t]:
+                    cache[side] = BLOCKED
+                    return None
+                got = self._extend1(tks[0], g[0][-1] if side == RIGHT else (g[-1][0] if side == BOTTOM else g[0][0]),
+                                    closed)
+                if states is not None:
+                    states[side] = None
+            else:
+                if side == TOP:
+                    line = g[0]
+                elif side == BOTTOM:
+                    line = g[-1]
+                elif side == LEFT:
+                    line = list(map(_FIRST, g))
+                else:
+                    line = list(map(_LAST, g))
+                if states is None:
+                    got = self.extend(tks, line, closed)
+                else:
+                    got = self.extend(tks, line, closed, states[side])
+                    states[side] = self.state
             if not got:
                 if got is None:
                     cache[side] = BLOCKED
@@ -275,7 +352,6 @@ class Grower:
             cache[side] = got
         w, chosen, total = got
         core = w[:-1] if closed else w
-        g = p.grid
         if side == TOP or side == BOTTOM:
             wraps = len(g) >= 3 and w == (g[-1] if side == TOP else g[0])
         else:
@@ -286,24 +362,45 @@ class Grower:
         return total / len(chosen), w, chosen, wraps
 
     def apply(self, p: Growing, side, w, chosen, wraps, verts):
-        T, used = self.T, self.used
-        line = p.line(side)
+        """Lay the row (w, chosen) across side: its triangles become used and
+        its vertices join verts (the patch's vertex set)."""
+        used = self.used
         for c in chosen:
             used[c[2]] = 1
             used[c[3]] = 1
-        pairs = [(c[2], c[3]) for c in chosen]
-        # Inner (triangle, edge) of the new far side and of the two new side ends.
-        far = [(c[3], _edge_k(T, c[3], c[0], c[1])) for c in chosen]
+        self.add_row(p, side, w, chosen, wraps)
+        if not wraps:
+            verts.update(w[:-1] if (p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]) else w)
 
-        def end_edge(i, c, wv):
-            # edge line[i] - wv lies in t (if wv is t's apex) or in t2
-            t = c[2]
-            b = 3 * t
-            tri = t if wv == T[b] or wv == T[b + 1] or wv == T[b + 2] else c[3]
-            return tri, _edge_k(T, tri, line[i], wv)
-
-        first = end_edge(0, chosen[0], w[0])
-        last = end_edge(len(line) - 1, chosen[-1], w[-1])
+    def add_row(self, p: Growing, side, w, chosen, wraps):
+        """p's grid, cells, sides and periodicity with the row added (no used
+        triangles or vertex set touched: the zone listing's children)."""
+        T = self.T
+        pairs = []
+        far = []            # inner (triangle, edge) of the new far side
+        for c in chosen:
+            t2 = c[3]
+            pairs.append((c[2], t2))
+            # _edge_k(T, t2, c[0], c[1]) inline
+            b = 3 * t2
+            x = T[b]
+            if x != c[0] and x != c[1]:
+                far.append((t2, 1))
+            else:
+                x = T[b + 1]
+                far.append((t2, 2) if x != c[0] and x != c[1] else (t2, 0))
+        # ... and of the two new side ends (from the side's first and last vertex)
+        g = p.grid
+        if side == TOP:
+            u0, u1 = g[0][0], g[0][-1]
+        elif side == BOTTOM:
+            u0, u1 = g[-1][0], g[-1][-1]
+        elif side == LEFT:
+            u0, u1 = g[0][0], g[-1][0]
+        else:
+            u0, u1 = g[0][-1], g[-1][-1]
+        first = _end_edge(T, chosen[0], u0, w[0])
+        last = _end_edge(T, chosen[-1], u1, w[-1])
         g, cells, sides = p.grid, p.cells, p.sides
         if side == TOP:
             g.insert(0, w)
@@ -335,8 +432,6 @@ class Grower:
             sides[BOTTOM].append(last)
         if wraps:
             p.periodic[0 if side in (TOP, BOTTOM) else 1] = True
-        else:
-            verts.update(w[:-1] if (p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]) else w)
 
     # ------------------------------------------------------------------ one patch
     def seed(self, t0, t1, corners, take=True) -> Growing:
@@ -346,16 +441,25 @@ class Grower:
         if take:
             self.used[t0] = 1
             self.used[t1] = 1
-        v0, v1 = T[3 * t0:3 * t0 + 3], T[3 * t1:3 * t1 + 3]
-        sides = [[(t1, _edge_index(v1, a, d))], [(t1, _edge_index(v1, d, b))],
-                 [(t0, _edge_index(v0, c, b))], [(t0, _edge_index(v0, a, c))]]
+        # t0 holds the diagonal as its edge a -> b (then b -> c, c -> a); d is t1's apex.
+        b0 = 3 * t0
+        k0 = 0 if T[b0] == a else (1 if T[b0 + 1] == a else 2)
+        b1 = 3 * t1
+        j = 0 if T[b1] == d else (1 if T[b1 + 1] == d else 2)
+        jn, jp = (j + 1) % 3, (j + 2) % 3        # edges d -> next and prev -> d of t1
+        if T[b1 + jn] == a:
+            ad, db = j, jp
+        else:
+            ad, db = jp, j
+        sides = [[(t1, ad)], [(t1, db)], [(t0, (k0 + 1) % 3)], [(t0, (k0 + 2) % 3)]]
         return Growing([[a, d], [c, b]], [[(t0, t1)]], [False, False], sides)
 
     def grow(self, p: Growing) -> Growing:
         """Extend p row by row until no side can take another row."""
-        verts = {x for row in p.grid for x in row}
+        verts = set().union(*p.grid)
         blocked = [False] * 4
         cache = [None] * 4
+        states = [None] * 4
         turn = 0
         while True:
             if p.periodic[0]:
@@ -368,7 +472,7 @@ class Grower:
                 side = (turn + i) % 4
                 if blocked[side]:
                     continue
-                got = self.try_side(p, side, verts, cache)
+                got = self.try_side(p, side, verts, cache, states)
                 if got is None:
                     blocked[side] = True
                     continue
@@ -382,6 +486,11 @@ class Grower:
             self.apply(p, side, w, chosen, wraps, verts)
             # Only the opposite side keeps its vertices (and so its row).
             cache[side] = cache[(side + 1) % 4] = cache[(side + 3) % 4] = None
+            # A row on the bottom or right adds an edge at the end of the two
+            # sides beside it, whose DP can go on (used triangles only grow).
+            states[side] = None
+            if side == TOP or side == LEFT or wraps:
+                states[(side + 1) % 4] = states[(side + 3) % 4] = None
             if big:
                 turn = (side + 1) % 4
 

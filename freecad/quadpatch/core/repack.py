@@ -24,17 +24,19 @@ folds.py).
 from __future__ import annotations
 
 import math
+from itertools import chain
 from typing import List
 
 import numpy as np
 
 from .augment import augment, merge_strips
-from .direct import BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, grow_all, to_patches
+from .direct import BLOCKED, BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, grow_all, to_patches
 from .model import Patch
 from .quality import Candidates
 from .topology import Topology
 
 INF = math.inf
+SIDES = (TOP, RIGHT, BOTTOM, LEFT)
 # Price of one leftover triangle, in patches.  1 = fewest CAD faces; the
 # default (between 1/4 and 1/2) drops 1x1 patches but keeps 1x2 ones, which
 # gives the fewest patches for the coverage the issue asks for.
@@ -53,48 +55,54 @@ ZONE_NODES = 2000
 # ---------------------------------------------------------------------------- growth
 
 def _tris(p: Growing):
-    return [t for row in p.cells for c in row for t in c]
+    return list(chain.from_iterable(chain.from_iterable(p.cells)))
 
 
 def _copy(p: Growing) -> Growing:
-    return Growing([r[:] for r in p.grid], [r[:] for r in p.cells], p.periodic[:], [s[:] for s in p.sides])
+    return Growing(list(map(list.copy, p.grid)), list(map(list.copy, p.cells)), p.periodic[:],
+                   list(map(list.copy, p.sides)))
 
 
-def _children(g: Grower, p: Growing, pkey: int, rows, local, known):
+def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
     """(child, key, rows) for p grown by one best row on each side that can
     take one, skipping children whose triangle set (key) is already known.
     rows is p's row cache (see Grower.try_side); a child inherits the row of
-    the side opposite the one it grew on, whose vertices it keeps.  p's
-    triangles are free on entry and on return."""
+    the side opposite the one it grew on, whose vertices it keeps; bit maps
+    the zone's triangles to their bits in the keys.  p's triangles are free
+    on entry and on return."""
     used = g.used
-    tris = _tris(p)
+    tris = list(chain.from_iterable(chain.from_iterable(p.cells)))
     for t in tris:
         used[t] = 1
-    verts = {x for row in p.grid for x in row}
+    verts = set().union(*p.grid)
     per0, per1 = p.periodic
+    try_side = g.try_side
     gots = []
-    for side in (TOP, RIGHT, BOTTOM, LEFT):
-        if per0 and (side == TOP or side == BOTTOM) or per1 and (side == LEFT or side == RIGHT):
-            continue
-        got = g.try_side(p, side, verts, rows)
-        if got is not None:
-            gots.append((side, got))
+    for side in ((() if per1 else (RIGHT, LEFT)) if per0 else ((TOP, BOTTOM) if per1 else SIDES)):
+        if rows[side] is not BLOCKED:
+            got = try_side(p, side, verts, rows)
+            if got is not None:
+                gots.append((side, got))
+    for t in tris:
+        used[t] = 0
     out = []
     for side, got in gots:
         key = pkey
         for c in got[2]:
-            key |= (1 << local[c[2]]) | (1 << local[c[3]])
+            key |= bit[c[2]] | bit[c[3]]
         if key in known:
             continue
         q = _copy(p)
-        g.apply(q, side, got[1], got[2], got[3], set())   # q's own vertex set is made when it is grown
-        for c in got[2]:
-            used[c[2]] = used[c[3]] = 0
+        g.add_row(q, side, got[1], got[2], got[3])
         inherit = [None] * 4
         inherit[(side + 2) % 4] = rows[(side + 2) % 4]
+        # A side where no row fits still has none with one more edge and more
+        # triangles used (its failing cells, or run of cells, are still there).
+        if rows[(side + 1) % 4] is BLOCKED:
+            inherit[(side + 1) % 4] = BLOCKED
+        if rows[(side + 3) % 4] is BLOCKED:
+            inherit[(side + 3) % 4] = BLOCKED
         out.append((q, key, inherit))
-    for t in tris:
-        used[t] = 0
     return out
 
 
@@ -116,38 +124,42 @@ def pack(rects, values, incumbent, node_cap=ZONE_NODES):
         by_low[(r & -r).bit_length() - 1].append(k)
     for lst in by_low:
         lst.sort(key=lambda k: -values[k])
+    opts = [[(rects[k], values[k], k) for k in lst] for lst in by_low]
     dens = max((values[k] / rects[k].bit_count() for k in range(len(rects))), default=0.0)
     big = max((r.bit_count() for r in rects), default=1)
+    # every rect is worth at most dens per triangle and at most |R| - 1: with
+    # f triangles free, at most bound[f] more can be gained
+    bound = [min(dens * f, f - (f + big - 1) // big) for f in range(n + 1)]
     full = 0
     for r in rects:
         full |= r
-    best = [incumbent[0], list(incumbent[1])]
-    nodes = [0]
+    best_val, best_set = incumbent[0], list(incumbent[1])
+    nodes = 0
 
     def rec(covered, val, chosen):
-        if nodes[0] >= node_cap:
-            return
-        nodes[0] += 1
-        free = full & ~covered
-        if not free:
-            if val > best[0] + 1e-9:
-                best[0], best[1] = val, list(chosen)
-            return
-        f = free.bit_count()
-        # every rect is worth at most dens per triangle and at most |R| - 1
-        if val + min(dens * f, f - (f + big - 1) // big) <= best[0] + 1e-9:
-            return
-        low = free & -free
-        for k in by_low[low.bit_length() - 1]:
-            r = rects[k]
-            if not r & covered:
-                chosen.append(k)
-                rec(covered | r, val + values[k], chosen)
-                chosen.pop()
-        rec(covered | low, val, chosen)
+        nonlocal nodes, best_val, best_set
+        while True:                 # the loop is the last branch: the lowest free triangle left over
+            if nodes >= node_cap:
+                return
+            nodes += 1
+            free = full & ~covered
+            if not free:
+                if val > best_val + 1e-9:
+                    best_val, best_set = val, list(chosen)
+                return
+            if val + bound[free.bit_count()] <= best_val + 1e-9:
+                return
+            low = free & -free
+            for r, v, k in opts[low.bit_length() - 1]:
+                if not r & covered:
+                    chosen.append(k)
+                    rec(covered | r, val + v, chosen)
+                    chosen.pop()
+            covered |= low
 
     rec(0, 0.0, [])
-    return best[0], best[1], nodes[0]
+    del rec                         # no reference cycle (rec -> its cell -> rec) left for the collector
+    return best_val, best_set, nodes
 
 
 def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTOVER_PRICE,
@@ -202,12 +214,12 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
             if worth(orig[0]):      # a lone patch filling its zone: nothing to gain
                 out.append(orig[0])
             continue
-        local = {t: i for i, t in enumerate(comp)}
+        bit = {t: 1 << i for i, t in enumerate(comp)}
 
         def key_of(p):
             key = 0
             for t in _tris(p):
-                key |= 1 << local[t]
+                key |= bit[t]
             return key
 
         rects = {}
@@ -219,14 +231,14 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
                     continue
                 a, b = T0[r], T1[r]
                 if (a == t or b == t) and not used[a] and not used[b]:
-                    key = (1 << local[a]) | (1 << local[b])
+                    key = bit[a] | bit[b]
                     if key not in rects:
                         p = g.seed(a, b, corners[4 * r:4 * r + 4], take=False)
                         rects[key] = p
                         frontier.append((p, key, [None] * 4))
         over = False
         while frontier and not over:
-            for q, key, rows in _children(g, *frontier.pop(), local, rects):
+            for q, key, rows in _children(g, *frontier.pop(), bit, rects):
                 if key not in rects:
                     rects[key] = q
                     frontier.append((q, key, rows))
