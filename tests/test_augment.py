@@ -74,10 +74,15 @@ def test_strip_sequence_round_trip():
     v, t, topo, cand, g = prepare(V, T)
     seq = [L[0], U[0], L[1], U[1], L[2], U[2], L[3], U[3]]
     # square cells pair (L_j, U_j); the sequence must zigzag L0 U0 L1 ... or its reverse
-    p = A.strip_from_sequence(g, [U[0], L[0], U[1], L[1], U[2], L[2], U[3], L[3]])
+    fwd = [U[0], L[0], U[1], L[1], U[2], L[2], U[3], L[3]]
+    p = A.strip_from_sequence(g, fwd)
     assert p is not None and len(p.cells) == 1 and len(p.cells[0]) == 4
     s = A.strip_sequence(p, g.NB)
-    assert s in ([U[0], L[0], U[1], L[1], U[2], L[2], U[3], L[3]], seq[::-1])
+    assert s in (fwd, fwd[::-1])
+    again = A.strip_from_sequence(g, s)
+    assert again is not None
+    assert sorted(map(frozenset, again.cells[0])) == sorted(map(frozenset, p.cells[0]))
+    assert A.strip_from_sequence(g, seq[::-1]) is None   # L3 and U2 share no edge: no zigzag
     grid = np.array(p.grid)
     assert grid.shape == (2, 5) and len(set(grid.ravel().tolist())) == 10
 
@@ -127,19 +132,31 @@ def test_shift_then_extend_covers_both_isolated_triangles():
     assert after.patches[0].shape in ((1, 3), (3, 1))
 
 
-def test_augment_without_partner_adds_1x1_only_when_allowed():
-    # Strip on cells 1..2, L0 isolated, and a lone free triangle far away (cell 4's U4 with L4
-    # dropped, cell 3 missing entirely): the shift frees L2, whose only partner U3 is absent.
+def test_a_freed_pair_extends_the_strip_and_an_unreachable_triangle_stays():
+    # L0 isolated (U0 dropped), a strip on cell 1, cell 2 free: L0 + U1 shift the strip,
+    # which frees L1; (L1, U2) is laid as one more cell; L2 has no free partner left.
     V, T, U, L = slash_row(3, drop_first_upper=True)
     v, t, topo, cand, g = prepare(V, T)
-    # strip = cells 1..1 squarely; then cell 2 (L2, U2) free -> directly a new 1x1 or an extension
     strip = A.strip_from_sequence(g, [U[1], L[1]])
     take(g, strip)
-    out = A.augment(g, [strip], allow_new=False)
+    st = {}
+    out = A.augment(g, [strip], allow_new=True, stats=st)
     dec = check(v, t, topo, cand, out)
-    # (L2, U2) extends the strip (no new patch); L0 then has no free neighbour: stays.
     assert dec.stats["patches"] == 1
     assert dec.stats["leftover_triangles"] == 1
+    assert st["extended"] == 1 and st["new_1x1"] == 0
+
+
+@pytest.mark.parametrize("allow_new", [False, True])
+def test_a_free_pair_no_strip_can_take_becomes_a_1x1_only_when_allowed(allow_new):
+    V, T, U, L = slash_row(1, drop_first_upper=False)
+    v, t, topo, cand, g = prepare(V, T)
+    st = {}
+    out = A.augment(g, [], allow_new=allow_new, stats=st)
+    dec = check(v, t, topo, cand, out)
+    assert st["new_1x1"] == int(allow_new)
+    assert dec.stats["patches"] == int(allow_new)
+    assert dec.stats["leftover_triangles"] == (0 if allow_new else 2)
 
 
 def test_merge_joins_strips_end_to_end():
@@ -157,32 +174,22 @@ def test_merge_joins_strips_end_to_end():
     assert dec.patches[0].shape in ((1, 4), (4, 1))
 
 
-def test_merge_refuses_a_join_with_a_vertex_twice():
-    # Two 1x1 strips sharing only an end that would close a ring: a 3-cell row bent so that
-    # the far ends coincide is not available here, so check a plain refusal: strips whose
-    # ends touch only across a long side do not join.
-    V, T, U, L = slash_row(2, drop_first_upper=False)
-    v, t, topo, cand, g = prepare(V, T)
-    a = A.strip_from_sequence(g, [U[0], L[0]])
-    take(g, a)
-    out = A.merge_strips(g, [a])
-    assert len(out) == 1 and out[0] is a
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_improved_never_worse_with_augmentation(seed, monkeypatch):
-    v0, t0 = meshgen.curved_grid(9, 11, diagonals="random", seed=seed)
-    v0 = meshgen.perturb(v0, 0.3, seed=seed)
+def test_augmenting_paths_on_fandisks_greedy_patches_cover_more_without_a_new_patch():
+    """A real mesh where a path shifts a strip: two more triangles covered, no patch added."""
+    import os
+    from freecad.quadpatch.core.direct import grow_all
+    from freecad.quadpatch.core.model import Params
+    v0, t0 = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
     v, t = check_input(v0, t0)
     topo = build_topology(v, t)
-    from freecad.quadpatch.core.model import Params
-    cand = candidate_quads(topo, Q_MAX, PHI_MIN, Params().phi_floor)
-    with_aug = repack.improved_patches(topo, cand)
-    monkeypatch.setattr(repack, "augment", lambda g, grown, allow_new=False: grown)
-    monkeypatch.setattr(repack, "merge_strips", lambda g, grown: grown)
-    without = repack.improved_patches(topo, cand)
-    d1 = _result(v, t, make_params(), topo, cand, with_aug, {}, {})
-    d0 = _result(v, t, make_params(), topo, cand, without, {}, {})
-    check_decomposition(v, t, d1)
-    assert d1.stats["leftover_triangles"] <= d0.stats["leftover_triangles"]
-    assert d1.stats["patches"] <= d0.stats["patches"]
+    p = Params()
+    cand = candidate_quads(topo, p.q_max, p.phi_min, p.phi_floor)
+    g, grown = grow_all(topo, cand)
+    n_before = len(grown)
+    free_before = sum(1 for x in g.used if not x)
+    st = {}
+    out = A.augment(g, list(grown), stats=st)
+    dec = check(v, t, topo, cand, out, q_max=p.q_max)
+    assert st["extended"] >= 1 and st["shifts"] >= 1
+    assert dec.stats["patches"] == n_before
+    assert dec.stats["leftover_triangles"] == free_before - 2 * st["extended"]

@@ -230,7 +230,7 @@ def test_noise_folds_match_a_plain_component_search(nv, k, feature, seed):
     a = rng.integers(0, nv, size=k)
     b = rng.integers(0, nv, size=k)
     sharp = rng.random(k) < 0.7
-    got = folds.noise_folds(nv, a, b, sharp, feature_folds=feature)
+    got = folds.noise_folds(a, b, sharp, feature_folds=feature)
     idx = np.flatnonzero(sharp)
     adj = {}
     for i in idx:
@@ -281,7 +281,7 @@ def test_row_dp_going_on_from_its_state_equals_starting_again(monkeypatch):
         assert got == fresh
         assert (kept is None) == (self.state is None)
         if kept is not None:
-            assert kept[0] == self.state[0] and kept[1:4] == self.state[1:4] and kept[4:] == self.state[4:]
+            assert kept == self.state
         self.state = kept
         went_on.append(holds)
         return got

@@ -24,7 +24,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from .direct import Grower, Growing
+from .direct import Grower, Growing, _edge_k
 
 INF = math.inf
 # Strip shifts on one augmenting path, and search nodes per leftover triangle.
@@ -34,7 +34,7 @@ NODES_PER_START = 400
 ROUNDS = 3
 
 
-def _adjacent_edge(T, NB, a, b):
+def _adjacent_edge(NB, a, b):
     """Local edge of a across which b lies, or -1."""
     base = 3 * a
     for e in range(3):
@@ -63,13 +63,13 @@ def strip_sequence(p: Growing, NB) -> Optional[list]:
         if i + 1 < k:
             na, nb = line[i + 1]
             # the second triangle of this cell touches the next cell
-            if _adjacent_edge(None, NB, b, na) >= 0 or _adjacent_edge(None, NB, b, nb) >= 0:
+            if _adjacent_edge(NB, b, na) >= 0 or _adjacent_edge(NB, b, nb) >= 0:
                 seq += [a, b]
             else:
                 seq += [b, a]
         else:
             prev = seq[-1]
-            seq += [a, b] if _adjacent_edge(None, NB, prev, a) >= 0 else [b, a]
+            seq += [a, b] if _adjacent_edge(NB, prev, a) >= 0 else [b, a]
     return seq
 
 
@@ -85,7 +85,7 @@ def strip_from_sequence(g: Grower, seq) -> Optional[Growing]:
     quads = []                                  # cyclic corners x, d, y, c per cell
     for j in range(k):
         a, b = seq[2 * j], seq[2 * j + 1]
-        e = _adjacent_edge(T, NB, a, b)
+        e = _adjacent_edge(NB, a, b)
         if e < 0 or Q[3 * a + e] == INF:
             return None
         x, y, c = T[3 * a + e], T[3 * a + (e + 1) % 3], T[3 * a + (e + 2) % 3]
@@ -93,7 +93,7 @@ def strip_from_sequence(g: Grower, seq) -> Optional[Growing]:
     rungs = [None] * (k + 1)
     for j in range(1, k):
         a, b = seq[2 * j - 1], seq[2 * j]
-        e = _adjacent_edge(T, NB, a, b)
+        e = _adjacent_edge(NB, a, b)
         if e < 0:
             return None
         rungs[j] = (T[3 * a + e], T[3 * a + (e + 1) % 3])
@@ -141,15 +141,6 @@ def strip_from_sequence(g: Grower, seq) -> Optional[Growing]:
     return growing_from([top, bot], cells, T)
 
 
-def _edge_index(tv, p, q):
-    """Local index k of edge {p, q} in triangle tv (edge k = tv[k], tv[k+1])."""
-    for k in range(3):
-        a, b = tv[k], tv[(k + 1) % 3]
-        if (a == p and b == q) or (a == q and b == p):
-            return k
-    raise AssertionError("edge not in triangle")
-
-
 def growing_from(grid, cells, T) -> Growing:
     """A Growing with its side bookkeeping derived from grid and cells."""
     m, n = len(cells), len(cells[0])
@@ -158,7 +149,7 @@ def growing_from(grid, cells, T) -> Growing:
         for t in cells[i][j]:
             tv = T[3 * t:3 * t + 3]
             if p in tv and q in tv:
-                return (t, _edge_index(tv, p, q))
+                return (t, _edge_k(T, t, p, q))
         raise AssertionError("side edge not in its cell")
 
     top = [inner(0, j, grid[0][j], grid[0][j + 1]) for j in range(n)]
@@ -207,7 +198,7 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
     shiftable = {}
 
     def free(t):
-        return t >= 0 and not used[t] and owner[t] < 0
+        return t >= 0 and not used[t]
 
     def can_shift(s):
         """Whether the strip s re-paired shifted by one keeps candidate
@@ -217,14 +208,14 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
         if ok is None:
             ok = True
             for j in range(1, len(s) - 1, 2):
-                e = _adjacent_edge(T, NB, s[j], s[j + 1])
+                e = _adjacent_edge(NB, s[j], s[j + 1])
                 if e < 0 or Q[3 * s[j] + e] == INF:
                     ok = False
                     break
             shiftable[key] = ok
         return ok
 
-    def extend_with(x, y, changes):
+    def extend_with(x, y):
         """Lay the free pair (x, y) at the end of a strip next to it."""
         for u, v in ((x, y), (y, x)):
             for e in range(3):
@@ -275,9 +266,11 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
 
     budget = [0]
 
-    def search(x, depth, path, taken, freed, allow):
+    def search(x, depth, path, allow):
         """Augmenting path from the free triangle x; path holds the strip
-        changes so far as (index, new strip, new sequence)."""
+        changes so far as (index, new strip, new sequence), already applied
+        to owner and used (so a triangle a shift took is not free, and one it
+        freed is)."""
         budget[0] += 1
         if budget[0] > NODES_PER_START:
             return None
@@ -285,9 +278,9 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
         # terminal: a free partner
         for e in range(3):
             y = NB[base + e]
-            if Q[base + e] == INF or not (free(y) or y in freed) or y in taken:
+            if Q[base + e] == INF or not free(y):
                 continue
-            got = extend_with(x, y, path)
+            got = extend_with(x, y)
             if got is not None:
                 return path + [got]
             if allow:
@@ -324,7 +317,7 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
             used[x] = 1
             owner[f] = -1
             used[f] = 0
-            got = search(f, depth + 1, path + [(i, p, new)], taken | {x}, freed | {f}, allow)
+            got = search(f, depth + 1, path + [(i, p, new)], allow)
             owner[f] = i
             used[f] = 1
             owner[x] = -1
@@ -334,29 +327,31 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
                 return got
         return None
 
-    for allow in ((False, True) if allow_new else (False,)):
-        for _ in range(ROUNDS):
-            gained = 0
-            counts["rounds"] += 1
-            for a in _free_triangles(used):
-                if not free(a):
-                    continue
-                budget[0] = 0
-                got = search(a, 0, [], frozenset(), frozenset(), allow)
-                if got is None:
-                    continue
-                counts["shifts"] += len(got) - 1
-                if got[-1][0] < 0:
-                    counts["new_1x1"] += 1
-                else:
-                    counts["extended"] += 1
-                commit(got)
-                gained += 1
-            if not gained:
-                break
+    try:
+        for allow in ((False, True) if allow_new else (False,)):
+            for _ in range(ROUNDS):
+                gained = 0
+                counts["rounds"] += 1
+                for a in _free_triangles(used):
+                    if not free(a):
+                        continue
+                    budget[0] = 0
+                    got = search(a, 0, [], allow)
+                    if got is None:
+                        continue
+                    counts["shifts"] += len(got) - 1
+                    if got[-1][0] < 0:
+                        counts["new_1x1"] += 1
+                    else:
+                        counts["extended"] += 1
+                    commit(got)
+                    gained += 1
+                if not gained:
+                    break
+    finally:
+        del search  # a recursive closure is a reference cycle, and decompose() runs with the collector paused
     if stats is not None:
         stats.update(counts)
-    del search  # a recursive closure is a reference cycle, and decompose() runs with the collector paused
     return grown
 
 
@@ -364,7 +359,7 @@ def merge_strips(g: Grower, grown: List[Growing], stats=None) -> List[Growing]:
     """Join strips end to end: S + T as one strip, or re-paired shifted by
     one with a free triangle taken at one end and one freed at the other,
     or with free triangles taken at both ends.  Each join saves a patch and
-    never uncovers a triangle; g.used is kept up to date."""
+    never lowers coverage; g.used is kept up to date."""
     NB, used = g.NB, g.used
     st = _State(g, grown)
     owner = st.owner
@@ -372,7 +367,7 @@ def merge_strips(g: Grower, grown: List[Growing], stats=None) -> List[Growing]:
     joins = 0
 
     def free(t):
-        return t >= 0 and not used[t] and owner[t] < 0
+        return t >= 0 and not used[t]
 
     def free_next(t, avoid):
         for e in range(3):

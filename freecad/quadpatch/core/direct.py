@@ -57,13 +57,7 @@ def _end_edge(T, c, u, wv):
     if wv != T[b] and wv != T[b + 1] and wv != T[b + 2]:
         t = c[3]
         b = 3 * t
-    x = T[b]
-    if x != u and x != wv:
-        return t, 1
-    x = T[b + 1]
-    if x != u and x != wv:
-        return t, 2
-    return t, 0
+    return t, _edge_k(T, t, u, wv)
 
 
 class Growing:
@@ -86,18 +80,6 @@ class Growing:
     @property
     def quads(self):
         return len(self.cells) * len(self.cells[0])
-
-    def line(self, side):
-        g = self.grid
-        if side == TOP:
-            return g[0]
-        if side == BOTTOM:
-            return g[-1]
-        col = 0 if side == LEFT else len(g[0]) - 1
-        return [row[col] for row in g]
-
-    def opposite(self, side):
-        return self.line((side + 2) % 4)
 
 
 class Grower:

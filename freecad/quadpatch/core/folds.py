@@ -17,14 +17,13 @@ FEATURE_FOLDS = 50
 LINE_RATIO = 1.1
 
 
-def noise_folds(nverts: int, a, b, sharp, feature_folds=FEATURE_FOLDS):
+def noise_folds(a, b, sharp, feature_folds=FEATURE_FOLDS):
     """Which of the folds (pairs with diagonal a-b, flagged by sharp) are noise:
     not part of a connected, line-like set of at least feature_folds folds.
 
-    nverts (the mesh's vertex count) is kept for the callers; the sets are
-    found by union-find over the folds' own vertices only (a few thousand on
-    the meshes we know), which is far cheaper than array passes over every
-    vertex of the mesh.
+    The sets are found by union-find over the folds' own vertices only (a few
+    thousand on the meshes we know), which is far cheaper than array passes
+    over every vertex of the mesh.
     """
     idx = np.flatnonzero(sharp)
     if len(idx) == 0:

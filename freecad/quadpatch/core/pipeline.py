@@ -80,18 +80,19 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
 
     Raises :class:`MeshError` (a ``ValueError``) for input it cannot use.
 
-    Python's cyclic garbage collector is paused meanwhile: the core makes
-    millions of small lists and tuples but no reference cycles worth
-    collecting, and the collector's passes over them cost the improved
-    method about 15 % of its time on the bunny (none of its output).
+    Python's cyclic garbage collector is paused meanwhile, for the whole
+    process (the GUI's other threads too, for the second or so this takes):
+    the core makes millions of small lists and tuples but no reference
+    cycles (a test checks), and the collector's passes over them cost the
+    improved method about 15 % of its time on the bunny.
     """
-    paused = gc.isenabled()
-    if paused:
+    was_on = gc.isenabled()
+    if was_on:
         gc.disable()
     try:
         return _decompose(vertices, triangles, params, progress, overrides)
     finally:
-        if paused:
+        if was_on:
             gc.enable()
 
 

@@ -91,7 +91,7 @@ def candidate_quads(topo: Topology, q_max: float, phi_min: float, phi_floor=None
     rank = q
     if phi_floor is not None and phi_floor < phi_min:
         from .folds import noise_folds
-        noise = noise_folds(len(topo.points), a, b, q == 2 * math.pi)
+        noise = noise_folds(a, b, q == 2 * math.pi)
         if len(noise):
             q = q.copy()
             q[noise] = quad_quality(topo.points, a[noise], b[noise], c[noise], d[noise], phi_floor)[0]
