@@ -223,15 +223,59 @@ def test_nets_computed_together_are_bit_identical_to_nets_computed_alone(maker):
             assert (net.umults, net.vmults) == (alone.umults, alone.vmults)
 
 
+def _pieces_walk(flat_a, flat_b, flat_e, starts, is_break, n_edges):
+    """topology._pieces one piece at a time: the reference it is checked against."""
+    seg_of_edge = np.full(n_edges, -1, np.int64)
+    seg_verts = []
+    seg_eids = []
+    rec = []
+    for si in range(len(starts) - 1):
+        eids = flat_e[starts[si]:starts[si + 1]]
+        seq = np.append(flat_a[starts[si]:starts[si + 1]], flat_b[starts[si + 1] - 1])
+        L = len(seq) - 1
+        cuts = [0] + (np.flatnonzero(is_break[seq[1:-1]]) + 1).tolist() + [L]
+        for s0, s1 in zip(cuts[:-1], cuts[1:]):
+            verts = seq[s0:s1 + 1]
+            pe = eids[s0:s1]
+            closed = verts[0] == verts[-1]
+            seg = int(seg_of_edge[pe[0]])
+            if seg < 0:
+                forward = bool(verts[1] <= verts[-2]) if closed else bool(verts[0] < verts[-1])
+                seg = len(seg_verts)
+                seg_of_edge[pe] = seg
+                seg_verts.append(verts if forward else verts[::-1].copy())
+                seg_eids.append(pe if forward else pe[::-1].copy())
+                same = forward
+            else:
+                canon = seg_verts[seg]
+                if len(canon) != len(verts) or np.any(seg_of_edge[pe] != seg):
+                    raise AssertionError("sides do not meet along whole segments")
+                same = bool(verts[1] == canon[1]) if closed else bool(verts[0] == canon[0])
+            rec.append((si, seg, same, s0, s1))
+    r = np.asarray(rec, dtype=np.int64).reshape(-1, 5)
+    return (r[:, 0], r[:, 1], r[:, 2].astype(bool), r[:, 3], r[:, 4],
+            np.concatenate(seg_verts) if seg_verts else np.zeros(0, np.int64),
+            np.concatenate(seg_eids) if seg_eids else np.zeros(0, np.int64),
+            np.array([len(e) for e in seg_eids], dtype=np.int64))
+
+
+
 @pytest.mark.parametrize("maker", [H.sheet, lambda: H.cube(k=5, sphere=True), H.torus, H.two_components])
 def test_segments_matched_in_numpy_are_those_of_the_walk(maker, monkeypatch):
-    """assemble() matches side pieces into segments in numpy; the one-piece-at-a-time walk is the reference."""
+    """assemble() matches side pieces into segments in numpy; a one-piece-at-a-time walk is the reference."""
     import freecad.quadpatch.cad.topology as topo
+    real = topo._pieces
+    calls = []
+
+    def both(*args):
+        got = real(*args)
+        ref = _pieces_walk(*args)
+        assert got is not None
+        assert len(got) == len(ref) and all(np.array_equal(a, b) for a, b in zip(got, ref))
+        calls.append(1)
+        return got
+
+    monkeypatch.setattr(topo, "_pieces", both)
     for degree in (1, 3):
-        fast = assemble(maker(), degree=degree)
-        with monkeypatch.context() as mp:
-            mp.setattr(topo, "_pieces", lambda *a: None)
-            walked = assemble(maker(), degree=degree)
-        assert fast.text == walked.text and fast.face_patch == walked.face_patch
-        assert (fast.segments, fast.free_segments, fast.free_mesh_edges) == \
-            (walked.segments, walked.free_segments, walked.free_mesh_edges)
+        assemble(maker(), degree=degree)
+    assert len(calls) == 2

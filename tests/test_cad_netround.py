@@ -106,3 +106,17 @@ def test_knot_sequences_that_are_not_clamped_cubic_have_no_central_system():
     for mults in [(3, 3, 3), (4, 4, 4), (2, 2), (4,), (4, 0, 4)]:
         assert NR._central(mults) is None
     assert NR._central((4, 4)) is not None
+
+
+def test_every_clamped_cubic_knot_pattern_has_a_safe_central_system():
+    """All multiplicity patterns up to 7 knots (every local configuration a longer one is made of):
+    none falls back, each system is tridiagonal and diagonally dominant by at least 1/6."""
+    import itertools
+    smallest = 1.0
+    for k in range(2, 8):
+        for inner in itertools.product((1, 2, 3), repeat=k - 1):
+            sysm = NR._central((4,) + inner + (4,))
+            assert sysm is not None, inner
+            sub, diag, sup = sysm[3]
+            smallest = min(smallest, float(np.min(diag - np.abs(sub) - np.abs(sup))))
+    assert smallest >= 1 / 6 - 1e-12

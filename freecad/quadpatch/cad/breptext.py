@@ -35,10 +35,20 @@ def pole_quantum(diagonal: float, tol: float = TOL) -> float:
     keeps each edge curve within tolerance of the faces beside it.  Vertices
     themselves are never rounded.
     """
-    bound = min(5e-10 * float(diagonal), float(tol) / 100.0)
+    return power_of_ten_at_most(min(5e-10 * float(diagonal), float(tol) / 100.0))
+
+
+def power_of_ten_at_most(bound: float) -> float:
+    """The largest power of ten <= bound (0 for a bound that is not a positive number)."""
     if not bound > 0 or not np.isfinite(bound):
         return 0.0
     return float(10.0 ** np.floor(np.log10(bound)))
+
+
+def round_to(P, q: float) -> np.ndarray:
+    """P rounded to multiples of q: the one formula, so that a face's side poles and its
+    edge curves' poles, rounded in different places, stay bit-identical."""
+    return np.round(np.asarray(P, dtype=np.float64) / q) * q
 
 
 @lru_cache(maxsize=65536)
@@ -84,15 +94,7 @@ class BrepText:
     # ---- geometry (indices are 1-based, as in the format) -------------------
     def _rounded(self, P):
         P = np.asarray(P, dtype=np.float64)
-        if self.quantum > 0:
-            P = np.round(P / self.quantum) * self.quantum
-        return P
-
-    def bspline_curve(self, degree: int, poles, knots, mults) -> int:
-        poles = self._rounded(poles)
-        self.curves3d.append((f"7 0 0  {degree} {len(poles)} {len(knots)}  ", *self._num(poles),
-                              f"\n {_knots(knots, mults)}\n"))
-        return len(self.curves3d)
+        return round_to(P, self.quantum) if self.quantum > 0 else P
 
     def bspline_curves_many(self, degrees, poles, counts, mults) -> int:
         """Curves whose poles are consecutive rows of ``poles`` (counts[i] rows each), knots 0, 1, ...
@@ -120,16 +122,14 @@ class BrepText:
         return len(self.curves2d)
 
     def bspline_surface(self, net, rounded: bool = False) -> int:
-        """rounded: the net's poles are already rounded (netround.round_net) and are written as they are."""
+        """rounded: the net's poles are already rounded (netround.round_net) and are written as they are
+        (rounding k * coarse again to the fine quantum would change last bits and lengthen the numbers)."""
         P = np.asarray(net.poles, dtype=np.float64) if rounded else self._rounded(net.poles)
         self.surfaces.append((
             f"9 0 0 {int(net.uperiodic)} {int(net.vperiodic)} {net.degree} {net.degree} "
             f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  ", *self._num(P),
             f"\n{_knots(net.uknots, net.umults)}\n{_knots(net.vknots, net.vmults)}\n"))
         return len(self.surfaces)
-
-    def plane(self, origin, normal, xdir, ydir) -> int:
-        return self.planes_many(*(np.asarray(x, dtype=np.float64)[None] for x in (origin, normal, xdir, ydir)))
 
     def planes_many(self, origins, normals, xdirs, ydirs) -> int:
         """One plane per row of the (K, 3) arrays; returns the index of the first."""
@@ -142,9 +142,6 @@ class BrepText:
     def _add(self, kind, data) -> Tuple[str, int]:
         self.shapes[kind].append(data)
         return kind, len(self.shapes[kind]) - 1
-
-    def vertex(self, xyz):
-        return self._add("Ve", self._num(xyz))
 
     def vertices_many(self, xyz) -> List[Tuple[str, int]]:
         """One vertex per row of the (K, 3) array; returns their handles."""

@@ -28,9 +28,9 @@ MAX_VERTEX_CHECKS = 20_000
 MAX_EDGE_CHECKS = 5_000
 
 #: Peak memory per input triangle of a whole conversion (decompose + build_shape
-#: + STEP), with a margin of about a tenth: measured 2.9 GB for 1,000,000
-#: triangles (the 337 MB of the 69k-triangle bunny are mostly FreeCAD's own
-#: fixed cost).  A mesh that would need more than 80 % of the available memory
+#: + STEP), with a margin: measured 2.4 GB for 1,000,000 triangles and
+#: 14.0 GB for 5,000,000 (2.8 kB each; the 270 MB of the 69k-triangle bunny
+#: are mostly FreeCAD's own fixed cost).  A mesh that would need more than 80 % of the available memory
 #: is refused up front (core.pipeline.check_memory) instead of swapping the
 #: machine to a halt or being killed by the kernel hours later.
 CAD_BYTES_PER_TRIANGLE = 3200

@@ -27,12 +27,14 @@ from dataclasses import replace
 
 import numpy as np
 
+from .breptext import power_of_ten_at_most, round_to
 from .splines import full_knots, thomas
 
 #: Coarse poles are rounded to a power of ten at most this fraction of the bounding-box diagonal.
 COARSE_FRACTION = 1e-6
 #: The central systems must be diagonally dominant by this margin (so ||A^-1|| <= 1 / margin),
-#: which bounds how far the re-solved central poles can move: see round_net.
+#: which bounds how far the re-solved central poles can move: see round_net.  A guard: every
+#: clamped cubic pattern has at least 1/6 (tested), so only other knot sequences are refused.
 MIN_MARGIN = 0.125
 #: Up to this many knots a system is also kept as dense matrices (faster for small patches).
 DENSE_KNOTS = 64
@@ -42,10 +44,8 @@ def coarse_quantum(diagonal: float, fine: float) -> float:
     """The power of ten (>= fine) that non-central interior poles are rounded to (0: none)."""
     if not fine > 0:
         return 0.0
-    bound = COARSE_FRACTION * float(diagonal)
-    if not bound > 0 or not np.isfinite(bound):
-        return 0.0
-    return max(float(fine), float(10.0 ** np.floor(np.log10(bound))))
+    q = power_of_ten_at_most(COARSE_FRACTION * float(diagonal))
+    return max(float(fine), q) if q > 0 else 0.0
 
 
 def _local_bases(mults_list):
@@ -195,15 +195,19 @@ def round_net(net, X, fine: float, coarse: float):
     """The net with its poles rounded: sides and central poles to ``fine``, the rest to ``coarse``.
 
     X: (m+1, n+1, 3) the grid's vertices, which the result still interpolates
-    to within 0.87 fine.  With MIN_MARGIN 1/8 each 1D system's inverse has norm
-    at most 8 (Varah's bound), so between vertices the surface moves by at most
-    0.87 coarse (1 + 64); measured on the bunny and fandisk, 0.6 coarse.
+    to within 0.87 fine.  Every clamped cubic system is diagonally dominant by
+    at least 1/6 (a test enumerates the patterns), so each 1D inverse has norm
+    at most 6 (Varah's bound) and between vertices the surface moves by at
+    most 0.87 coarse (1 + 36); measured on the bunny and fandisk, 0.6 coarse.
     Nets this does not apply to (periodic, degree 1, an unsafe system) come
     back rounded to ``fine`` throughout.
     """
+    if not fine > 0:
+        return net
     P = np.asarray(net.poles, dtype=np.float64)
-    fine_all = replace(net, poles=_round(P, fine), bezier=None) if fine > 0 else net
-    if not (coarse > fine > 0) or net.degree != 3 or net.uperiodic or net.vperiodic:
+    F = round_to(P, fine)
+    fine_all = replace(net, poles=F)
+    if not coarse > fine or net.degree != 3 or net.uperiodic or net.vperiodic:
         return fine_all
     su = _central(tuple(int(m) for m in net.umults))
     sv = _central(tuple(int(m) for m in net.vmults))
@@ -211,8 +215,8 @@ def round_net(net, X, fine: float, coarse: float):
         return fine_all
     Nu, fu, cu, Tu, Du = su
     Nv, fv, cv, Tv, Dv = sv
-    Q = _round(P, fine)
-    Q[1:-1, 1:-1] = _round(P[1:-1, 1:-1], coarse)
+    Q = F.copy()
+    Q[1:-1, 1:-1] = round_to(P[1:-1, 1:-1], coarse)
     if len(cu) and len(cv):
         Q[np.ix_(cu, cv)] = 0.0
         # what the other poles already put at the interior vertices; the central ones make up the rest
@@ -228,9 +232,5 @@ def round_net(net, X, fine: float, coarse: float):
                     rest += w[..., None] * Q[np.ix_(fu[1:-1] + a, fv[1:-1] + b)]
             C = thomas(*Tu, X - rest)                                       # along u
             C = np.swapaxes(thomas(*Tv, np.swapaxes(C, 0, 1)), 0, 1)        # along v
-        Q[np.ix_(cu, cv)] = _round(C, fine)
-    return replace(net, poles=Q, bezier=None)
-
-
-def _round(P, q):
-    return np.round(np.asarray(P) / q) * q
+        Q[np.ix_(cu, cv)] = round_to(C, fine)
+    return replace(net, poles=Q)

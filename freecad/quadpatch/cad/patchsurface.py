@@ -42,7 +42,6 @@ class SurfaceNet:
     vknots: List[float]
     uperiodic: bool
     vperiodic: bool
-    bezier: np.ndarray = None  # the full (3m+1) x (3n+1) Bezier net where it was built that way
 
 
 def _side_beziers(seqs, V, edges: MeshEdges):
@@ -189,7 +188,7 @@ def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
                 degree=3, poles=np.ascontiguousarray(P[o:o + counts[t], :sum(vmults[i]) - 4]),
                 umults=umults[i], vmults=vmults[i],
                 uknots=[float(j) for j in range(ms[i] + 1)], vknots=[float(j) for j in range(ns[i] + 1)],
-                uperiodic=False, vperiodic=False, bezier=bez[i],
+                uperiodic=False, vperiodic=False,
             )
             o += counts[t]
     return nets
@@ -257,11 +256,9 @@ def _cell_net(g, V, edges: MeshEdges, degree, periodic) -> SurfaceNet:
     pu, pv = bool(periodic[0]), bool(periodic[1])
     umults = _mults(m, degree, pu)
     vmults = _mults(n, degree, pv)
-    bezier = None
     if degree == 3:
         # A knot line whose every vertex joins its two edge curves C1 (mirrored
         # handles) drops to multiplicity 2 (exact knot removal).
-        bezier = P
         for i in np.flatnonzero(_smooth_knots(g, edges)) + 1:
             umults[i] = 2
         for j in np.flatnonzero(_smooth_knots(g.T, edges)) + 1:
@@ -282,7 +279,6 @@ def _cell_net(g, V, edges: MeshEdges, degree, periodic) -> SurfaceNet:
         vknots=[float(j) for j in range(n + 1)],
         uperiodic=pu,
         vperiodic=pv,
-        bezier=bezier,
     )
 
 
@@ -299,8 +295,6 @@ def bezier_poles(net: SurfaceNet) -> np.ndarray:
     A periodic axis (seam of multiplicity p, as this module and OpenCASCADE's
     reader make them) is the clamped spline through its poles and the first again.
     """
-    if net.bezier is not None:
-        return net.bezier
     P = net.poles
     for axis, mults, periodic in ((0, net.umults, net.uperiodic), (1, net.vmults, net.vperiodic)):
         Q = np.moveaxis(P, axis, 0)

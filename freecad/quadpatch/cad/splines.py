@@ -78,39 +78,11 @@ def hermite_bezier(X, d_out, d_in, cont, axis=0) -> np.ndarray:
     i (used for i = k and at interior C0 knots; a C1 knot uses d_out for both).
     Returns the (3k+1)-long Bezier net along ``axis``.
     """
-    X = np.moveaxis(np.asarray(X, dtype=np.float64), axis, 0)
-    d_out = np.moveaxis(np.asarray(d_out, dtype=np.float64), axis, 0).copy()
-    d_in = np.moveaxis(np.asarray(d_in, dtype=np.float64), axis, 0).copy()
-    k = X.shape[0] - 1
-    cont = np.asarray(cont, dtype=np.int64).reshape(-1)
-    if k >= 2:
-        c1 = np.flatnonzero(cont == C1) + 1
-        d_in[c1] = d_out[c1]
-        is_c2 = np.zeros(k + 1, bool)
-        is_c2[1:-1] = cont == C2
-        unk = np.flatnonzero(is_c2)
-        if len(unk):
-            # D[i-1] + 4 D[i] + D[i+1] = 3 (X[i+1] - X[i-1]) at every C2 knot i, where
-            # D[i-1] leaves knot i-1 and D[i+1] arrives at knot i+1; known
-            # neighbours move to the right-hand side.
-            rhs = 3.0 * (X[unk + 1] - X[unk - 1])
-            left_c2 = is_c2[unk - 1]
-            right_c2 = is_c2[unk + 1]
-            rhs -= np.where(left_c2.reshape((-1,) + (1,) * (rhs.ndim - 1)),
-                            0.0, d_out[unk - 1])
-            rhs -= np.where(right_c2.reshape((-1,) + (1,) * (rhs.ndim - 1)), 0.0, d_in[unk + 1])
-            # consecutive unknowns couple; a gap breaks the system into blocks
-            a = left_c2.astype(np.float64)
-            c = right_c2.astype(np.float64)
-            b = np.full(len(unk), 4.0)
-            sol = thomas(a, b, c, rhs.reshape(len(unk), -1)).reshape(rhs.shape)
-            d_out[unk] = sol
-            d_in[unk] = sol
-    B = np.empty((3 * k + 1,) + X.shape[1:])
-    B[0::3] = X
-    B[1::3] = X[:-1] + d_out[:-1] / 3.0
-    B[2::3] = X[1:] - d_in[1:] / 3.0
-    return np.moveaxis(B, 0, axis)
+    X = np.moveaxis(np.asarray(X, dtype=np.float64), axis, 0)[None]
+    d_out = np.moveaxis(np.asarray(d_out, dtype=np.float64), axis, 0)[None]
+    d_in = np.moveaxis(np.asarray(d_in, dtype=np.float64), axis, 0)[None]
+    cont = np.asarray(cont, dtype=np.int64).reshape(1, -1)
+    return np.moveaxis(hermite_bezier_lines(X, d_out, d_in, cont)[0], 0, axis)
 
 
 def bezier_to_bspline(B, mults: Sequence[int], axis=0) -> np.ndarray:
@@ -122,28 +94,16 @@ def bezier_to_bspline(B, mults: Sequence[int], axis=0) -> np.ndarray:
     span of it, which keeps rounding at the level of the input's).
     """
     B = np.moveaxis(np.asarray(B, dtype=np.float64), axis, 0)
-    rows, W = _blossom_weights(tuple(int(m) for m in mults))
-    ex = (slice(None),) + (None,) * (B.ndim - 1)
-    P = W[:, 0][ex] * B[rows[:, 0]]
-    for c in range(1, 4):
-        P = P + W[:, c][ex] * B[rows[:, c]]
+    P = bezier_to_bspline_lines(B[None], [tuple(int(m) for m in mults)], [1])[0]
     return np.moveaxis(P, 0, axis)
 
 
 _BLOSSOM = {}
 
 
-def _blossom_weights(mults):
-    """Bezier rows (n_poles, 4) and blossom weights (n_poles, 4) giving each B-spline pole."""
-    mults = tuple(mults)
-    hit = _BLOSSOM.get(mults)
-    if hit is None:
-        hit = _blossom_tables([mults])[0]
-    return hit
-
-
 def _blossom_tables(mults_list):
-    """:func:`_blossom_weights` of many multiplicity patterns, the missing ones computed in one numpy pass.
+    """Bezier rows (n_poles, 4) and blossom weights (n_poles, 4) giving each B-spline pole, for many
+    multiplicity patterns; the missing ones are computed in one numpy pass.
 
     The weights are products of small integers (the knots are integers), so
     they are exact however they are computed.
@@ -220,7 +180,7 @@ def _insert(Q, t, u):
 
 
 def hermite_bezier_lines(X, d_out, d_in, cont) -> np.ndarray:
-    """:func:`hermite_bezier` of many splines at once, each with its own continuity: the same numbers, bit for bit.
+    """:func:`hermite_bezier` of many splines at once, each with its own continuity (hermite_bezier is this for one).
 
     X, d_out, d_in: (L, k+1, ...) -- L splines of k spans along axis 1;
     cont: (L, k-1).  Returns (L, 3k+1, ...).
@@ -270,7 +230,7 @@ def hermite_bezier_lines(X, d_out, d_in, cont) -> np.ndarray:
 
 
 def bezier_to_bspline_lines(B, mults, counts):
-    """:func:`bezier_to_bspline` of many curves at once (the same numbers, bit for bit).
+    """:func:`bezier_to_bspline` of many curves at once (bezier_to_bspline is this for one).
 
     B: (L, 3k+1, ...) Bezier nets along axis 1, in groups of consecutive lines:
     group g has counts[g] lines, all with multiplicities mults[g].  Returns

@@ -24,7 +24,7 @@ from .breptext import TOL, BrepText, pole_quantum
 from .netround import coarse_quantum, round_net
 from .netround import prepare as prepare_netround
 from .edgecurves import MeshEdges, build_mesh_edges
-from .patchsurface import SurfaceNet, net_flux_volume, patch_nets
+from .patchsurface import SurfaceNet, _groups, net_flux_volume, patch_nets
 from .splines import _blossom_tables, bezier_to_bspline_lines
 
 
@@ -119,12 +119,6 @@ def _signed_volume(V, T):
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def _groups_of(sizes, idx):
-    """(size, members of idx with that size) for every size among sizes[idx], members in order."""
-    sizes = np.asarray(sizes)[idx]
-    return [(int(k), idx[sizes == k].tolist()) for k in np.unique(sizes)]
-
-
 def _pieces(flat_a, flat_b, flat_e, starts, is_break, n_edges):
     """The face sides cut at break vertices into pieces, and the pieces matched into segments, in numpy.
 
@@ -136,8 +130,9 @@ def _pieces(flat_a, flat_b, flat_e, starts, is_break, n_edges):
     closed: lower second vertex).  Returns, per piece, (side, segment, same
     direction as the segment, first and end position in its side), and the
     segments' vertices and edges (concatenated, canonical order) and edge
-    counts -- what :func:`_pieces_walk` returns, or None where pieces share
-    edges without being the same segment (the walk then says where).
+    counts; None where pieces share edges without being the same segment
+    (sides that do not meet along whole segments, which a checked
+    decomposition cannot give: tests compare this with a piece-by-piece walk).
     """
     P = len(flat_e)
     if P == 0:
@@ -184,42 +179,6 @@ def _pieces(flat_a, flat_b, flat_e, starts, is_break, n_edges):
     i = np.arange(len(se)) - np.concatenate([[0], np.cumsum(k)[:-1]])[se]
     all_e = flat_e[np.where(fwd[se], cps[se] + i, cps[se] + k[se] - 1 - i)]
     return sid[ps], p_seg, same, q[ps], q[pe - 1] + 1, all_v, all_e, k
-
-
-def _pieces_walk(flat_a, flat_b, flat_e, starts, is_break, n_edges):
-    """:func:`_pieces` one piece at a time; raises MeshError where sides do not meet along whole segments."""
-    seg_of_edge = np.full(n_edges, -1, np.int64)
-    seg_verts: List[np.ndarray] = []
-    seg_eids: List[np.ndarray] = []
-    rec = []
-    for si in range(len(starts) - 1):
-        eids = flat_e[starts[si]:starts[si + 1]]
-        seq = np.append(flat_a[starts[si]:starts[si + 1]], flat_b[starts[si + 1] - 1])
-        L = len(seq) - 1
-        cuts = [0] + (np.flatnonzero(is_break[seq[1:-1]]) + 1).tolist() + [L]
-        for s0, s1 in zip(cuts[:-1], cuts[1:]):
-            verts = seq[s0:s1 + 1]
-            pe = eids[s0:s1]
-            closed = verts[0] == verts[-1]
-            seg = int(seg_of_edge[pe[0]])
-            if seg < 0:
-                forward = bool(verts[1] <= verts[-2]) if closed else bool(verts[0] < verts[-1])
-                seg = len(seg_verts)
-                seg_of_edge[pe] = seg
-                seg_verts.append(verts if forward else verts[::-1].copy())
-                seg_eids.append(pe if forward else pe[::-1].copy())
-                same = forward
-            else:
-                canon = seg_verts[seg]
-                if len(canon) != len(verts) or np.any(seg_of_edge[pe] != seg):
-                    raise MeshError("the patches' sides do not meet along whole segments; the decomposition is inconsistent")
-                same = bool(verts[1] == canon[1]) if closed else bool(verts[0] == canon[0])
-            rec.append((si, seg, same, s0, s1))
-    r = np.asarray(rec, dtype=np.int64).reshape(-1, 5)
-    return (r[:, 0], r[:, 1], r[:, 2].astype(bool), r[:, 3], r[:, 4],
-            np.concatenate(seg_verts) if seg_verts else np.zeros(0, np.int64),
-            np.concatenate(seg_eids) if seg_eids else np.zeros(0, np.int64),
-            np.array([len(e) for e in seg_eids], dtype=np.int64))
 
 
 def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
@@ -298,8 +257,8 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
 
     # ---- segments and their uses ---------------------------------------
     pieces = _pieces(flat_a, flat_b, flat_e, starts_, is_break, len(edges.keys))
-    if pieces is None:   # not whole segments: the walk finds where, and says so
-        pieces = _pieces_walk(flat_a, flat_b, flat_e, starts_, is_break, len(edges.keys))
+    if pieces is None:
+        raise MeshError("the patches' sides do not meet along whole segments; the decomposition is inconsistent")
     p_side, p_seg, p_same, p_s0, p_s1, all_v, all_e, seg_k = pieces
     n_seg = len(seg_k)
     p_face = side_face[p_side]
@@ -483,9 +442,10 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     BZ[at + 2] = all_ctrl[:, 1]
     convert = curved & (np.maximum.reduceat(all_cont, v_off[:-1]) >= 1) if n_seg else curved
     converted = {}
-    to_convert = np.flatnonzero(convert).tolist()
+    to_convert = np.flatnonzero(convert)
     _blossom_tables([cmult[v_off[s]:v_off[s + 1]] for s in to_convert])    # every table in one pass
-    for k, idx in _groups_of(seg_k, np.asarray(to_convert, dtype=np.int64)):
+    for k, pos in _groups(np.asarray(seg_k)[to_convert]):
+        idx = to_convert[pos].tolist()
         ms = [cmult[v_off[s]:v_off[s + 1]] for s in idx]
         P = bezier_to_bspline_lines(np.stack([BZ[b_off[s]:b_off[s + 1]] for s in idx]), ms, [1] * len(idx))
         for t, s in enumerate(idx):
