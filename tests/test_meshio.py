@@ -66,7 +66,7 @@ def test_ascii_stl_keeps_its_digits_and_binary_stl_its_float32(tmp_path):
         for f in FACES:
             fh.write(" facet normal 0 0 0\n  outer loop\n")
             for i in f:
-                fh.write("   vertex %r %r %r\n" % tuple(CORNERS[i]))
+                fh.write("   vertex %r %r %r\n" % tuple(float(x) for x in CORNERS[i]))
             fh.write("  endloop\n endfacet\n")
         fh.write("endsolid p\n")
     V, T = read_mesh(ascii_path)

@@ -277,8 +277,7 @@ def full_session():
     def edit_preferences():
         for w in QtGui.QApplication.topLevelWidgets():
             if isinstance(w, QtGui.QDialog) and w.isVisible() and not isinstance(w, QtGui.QMessageBox):
-                seen["groups"] = [lst.item(i).text() for lst in w.findChildren(QtGui.QListWidget)
-                                  for i in range(lst.count())]
+                seen["groups"] = item_texts(w)
                 widgets = {x.objectName(): x for x in w.findChildren(QtGui.QWidget)
                            if x.metaObject().className().startswith("Gui::Pref") and x.isVisible()}
                 seen["widgets"] = sorted(widgets)
@@ -294,6 +293,26 @@ def full_session():
     made = feature.make_patches(make_grid_mesh(doc, "Grid3"))
     note("preferences", saved_qmax=saved, new_feature_qmax=made.Qmax.Value, **seen)
     FreeCAD.closeDocument(doc.Name)
+
+
+def item_texts(widget):
+    """Every item's text in the item views below widget, trees walked whole
+    (FreeCAD 0.20 lists the preference groups in a QListWidget, 1.0 in a tree)."""
+    texts = []
+    for view in widget.findChildren(QtGui.QAbstractItemView):
+        model = view.model()
+        if model is None:
+            continue
+        todo = [QtCore.QModelIndex()]
+        while todo:
+            parent = todo.pop()
+            for row in range(model.rowCount(parent)):
+                index = model.index(row, 0, parent)
+                text = model.data(index)
+                if text:
+                    texts.append(str(text))
+                todo.append(index)
+    return texts
 
 
 def report_view_text():

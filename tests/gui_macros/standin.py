@@ -103,7 +103,7 @@ def build_shape(dec, degree=3, keep_triangles=True, progress=None):
             face_patch.append(-1)
     if progress:
         progress("surfaces", 1.0)
-    shape = Part.makeCompound(faces)
+    shape = Part.Compound(faces)   # Part.makeCompound segfaults in Debian 13's FreeCAD 1.0
     report = {"faces": len(faces), "patches": len(dec.patches), "triangle_faces": face_patch.count(-1),
               "shells": 0, "free_edges": 0, "closed": False, "valid": shape.isValid(),
               "max_vertex_distance": 0.0, "max_gap": 0.0, "volume": 0.0}
