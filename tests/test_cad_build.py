@@ -229,3 +229,56 @@ def test_the_same_part_is_a_valid_solid_at_any_scale(scale, offset):
     tol = max(1e-9 * _diag(dec), 1e-15 * float(np.abs(dec.vertices).max()))
     assert r["max_vertex_distance"] <= tol and r["max_gap"] <= tol
     assert r["volume_error"] < 0.005
+
+
+def _inconsistent(case):
+    from dataclasses import replace
+    from freecad.quadpatch.core.model import Patch
+    if case == "overlapping patches":
+        return H.sheet(blocks=((0, 3, 0, 4), (2, 5, 2, 6)))
+    d = H.sheet()
+    p0 = d.patches[0]
+    if case == "a patch triangle also left over":
+        return replace(d, leftover_triangles=np.r_[d.leftover_triangles, p0.triangles[:2]])
+    if case == "cells out of row-major order":
+        return replace(d, patches=[Patch(grid=p0.grid[:, ::-1].copy(), triangles=p0.triangles)] + d.patches[1:])
+    if case == "a grid vertex that is not its cell's":
+        g = p0.grid.copy()
+        g[1, 1] = g[2, 2]
+        return replace(d, patches=[Patch(grid=g, triangles=p0.triangles)] + d.patches[1:])
+    if case == "too few triangles":
+        return replace(d, patches=[Patch(grid=p0.grid, triangles=p0.triangles[:-2])] + d.patches[1:])
+    if case == "a triangle that does not exist":
+        t = p0.triangles.copy()
+        t[0] = len(d.triangles)
+        return replace(d, patches=[Patch(grid=p0.grid, triangles=t)] + d.patches[1:])
+    raise AssertionError(case)
+
+
+@pytest.mark.parametrize("case, message", [
+    ("overlapping patches", "used twice"),
+    ("a patch triangle also left over", "used twice"),
+    ("cells out of row-major order", "cell (0, 0)"),
+    ("a grid vertex that is not its cell's", "cell (0, 0)"),
+    ("too few triangles", "needs 48"),
+    ("a triangle that does not exist", "does not exist"),
+])
+def test_an_inconsistent_decomposition_is_refused_before_any_face_is_made(case, message):
+    # Without the check the first two built "valid" shapes with doubled faces.
+    dec = _inconsistent(case)
+    with pytest.raises(MeshError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        build_shape(dec)
+    build_shape(H.sheet())      # the consistent original builds
+
+
+def test_sides_that_share_edges_without_being_one_segment_are_reported():
+    # Side 0 runs 0-1-2, side 1 runs 1-2-3 with no break vertex between: they
+    # share edge 1-2 but are not the same segment, which only an inconsistent
+    # decomposition can give; assemble turns the None into a MeshError.
+    from freecad.quadpatch.cad.topology import _pieces
+    a, b, e = (np.array(x, dtype=np.int64) for x in ([0, 1, 1, 2], [1, 2, 2, 3], [0, 1, 1, 2]))
+    starts = np.array([0, 2, 4], dtype=np.int64)
+    assert _pieces(a, b, e, starts, np.zeros(4, bool), 3) is None
+    # cut at vertices 1 and 2, the shared edge becomes one segment of both sides
+    got = _pieces(a, b, e, starts, np.array([False, True, True, False]), 3)
+    assert got is not None and list(got[7]) == [1, 1, 1]

@@ -105,6 +105,64 @@ def _check(dec: Decomposition, degree: int):
             raise MeshError(f"patch {k} is marked periodic in rows but its last row differs from its first")
         if p.periodic[1] and not np.array_equal(g[:, 0], g[:, -1]):
             raise MeshError(f"patch {k} is marked periodic in columns but its last column differs from its first")
+    _check_cover(dec, T)
+
+
+def _check_cover(dec: Decomposition, T: np.ndarray):
+    """Refuse a decomposition whose faces would overlap or not be its mesh.
+
+    A hand-made or edited Decomposition could cover a triangle twice (two
+    patches, or a patch and the leftover list) or give a patch triangles that
+    are not its cells; OpenCASCADE would take the overlapping faces without a
+    word and the file would hold a doubled surface.  Checked as the core
+    guarantees it: each cell (row-major, two triangles) is the two triangles
+    of the quad of its four grid corners, and no triangle is used twice.
+    """
+    m = len(T)
+    tris, corners = [], []
+    for k, p in enumerate(dec.patches):
+        g = np.asarray(p.grid, dtype=np.int64)
+        t = np.asarray(p.triangles, dtype=np.int64).ravel()
+        ncell = (g.shape[0] - 1) * (g.shape[1] - 1)
+        if len(t) != 2 * ncell:
+            raise MeshError(f"patch {k} has {len(t)} triangles; its {g.shape[0] - 1} x {g.shape[1] - 1} grid needs "
+                            f"{2 * ncell}")
+        if len(t) and (t.min() < 0 or t.max() >= m):
+            raise MeshError(f"patch {k} refers to a triangle that does not exist")
+        tris.append(t)
+        corners.append(np.stack([g[:-1, :-1], g[:-1, 1:], g[1:, 1:], g[1:, :-1]], -1).reshape(-1, 4))
+    leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
+    if len(leftover) and (leftover.min() < 0 or leftover.max() >= m):
+        raise MeshError("the leftover triangles refer to a triangle that does not exist")
+    if not tris:
+        all_t = leftover
+    else:
+        all_t = np.concatenate(tris + [leftover])
+    if len(all_t):
+        count = np.bincount(all_t, minlength=m)
+        twice = np.flatnonzero(count > 1)
+        if len(twice):
+            raise MeshError(f"triangle {int(twice[0])} is used twice (by two patches, or by a patch and the leftover "
+                            f"triangles); {len(twice)} triangle(s) are: the faces would overlap")
+    if not tris:
+        return
+    cell_t = np.concatenate(tris).reshape(-1, 2)
+    C = np.concatenate(corners)                                  # (cells, 4)
+    tv = T[cell_t].reshape(-1, 6)                                # the cell's two triangles' corners
+    hit = tv[:, :, None] == C[:, None, :]                        # (cells, 6, 4)
+    per_tri = hit.reshape(-1, 2, 3, 4)
+    ok = (hit.any(2).all(1)                                      # every triangle corner is a cell corner
+          & hit.any(1).all(1)                                    # every cell corner is used
+          & (per_tri.any(2).sum(2) == 3).all(1)                  # each triangle has three of them
+          & (cell_t[:, 0] != cell_t[:, 1]))
+    if not ok.all():
+        bad = int(np.flatnonzero(~ok)[0])
+        sizes = np.cumsum([len(t) // 2 for t in tris])
+        k = int(np.searchsorted(sizes, bad, side="right"))
+        i = bad - (int(sizes[k - 1]) if k else 0)
+        w = np.asarray(dec.patches[k].grid).shape[1] - 1
+        raise MeshError(f"patch {k}, cell ({i // w}, {i % w}): its two triangles are not the quad of its four grid "
+                        "corners (cells are listed row by row, two triangles each)")
 
 
 def _signed_volumes(V, T):
