@@ -73,7 +73,6 @@ def cube(k=4, sphere=False, split=True, radius=1.0):
             verts.append(key)
         return keys[key]
 
-    tris = []
     patches_spec = []
     for axis in range(3):
         for side in (0, k):
@@ -139,9 +138,6 @@ def torus(m=24, n=12, R=3.0, r=1.0, halves=False):
     centre = np.array([R * math.cos(0), 0, 0])
     if np.dot(np.cross(b - a, c - a), a - centre) < 0:
         T = T[:, ::-1].copy()
-        flipped = True
-    else:
-        flipped = False
     used = np.ones(len(T), bool)
     if not halves:
         patches = [Patch(grid=index.copy(), triangles=np.arange(len(T)), periodic=(True, True))]

@@ -12,7 +12,6 @@ import pytest
 import meshgen
 from invariants import check_decomposition
 from freecad.quadpatch.core import augment as A
-from freecad.quadpatch.core import repack
 from freecad.quadpatch.core.direct import Grower, to_patches
 from freecad.quadpatch.core.pipeline import _result, make_params
 from freecad.quadpatch.core.quality import candidate_quads

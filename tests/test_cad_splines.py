@@ -88,7 +88,7 @@ def test_smooth_chains_are_c2_through_every_joined_vertex_and_keep_their_end_tan
         # Bezier nets of (a, v) and (v, b); C2 at v means equal second differences
         ca = e.controls(np.array([a]), np.array([v]))[0]
         cb = e.controls(np.array([v]), np.array([b]))[0]
-        Va, Vv, Vb = dec.vertices[a], dec.vertices[v], dec.vertices[b]
+        Vv = dec.vertices[v]
         assert np.allclose(Vv - ca[1], cb[0] - Vv, atol=1e-14)
         assert np.allclose(Vv - 2 * ca[1] + ca[0], cb[1] - 2 * cb[0] + Vv, atol=1e-13)
     # every handle not inside a chain (chain ends, joins to straight edges, free

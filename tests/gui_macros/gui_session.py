@@ -157,7 +157,6 @@ def full_session():
     vp.panel.widgets["Degree"].setCurrentText("1")
     press("Ok")
     FreeCADGui.updateGui()
-    ranges = {}
     note("task_panel", opened=opened, applied=applied, cancelled=cancelled, shown=shown,
          accepted={"degree": obj.Degree, "status": obj.Status,
                    "dialog_closed": not FreeCADGui.Control.activeDialog()},

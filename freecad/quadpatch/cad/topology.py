@@ -569,7 +569,6 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         w = bt.wire([(edge_handle[seg], same) for seg, same in face_uses[f]])
         face_handle.append(bt.face(surf_of_face[f], w))
 
-    tri_mesh = [np.asarray(p.triangles, dtype=np.int64) for p in patches]
     comps = []
     tops = []
     total_volume = 0.0

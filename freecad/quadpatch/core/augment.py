@@ -172,9 +172,8 @@ class _State:
         m = len(g.T) // 3
         self.owner = [-1] * m
         for i, p in enumerate(grown):
-            for row in p.cells:
-                for c in row:
-                    self.owner[c[0]] = self.owner[c[1]] = i
+            for t in p.tris():
+                self.owner[t] = i
         self.seqs = {}
 
     def seq(self, i):
@@ -191,7 +190,7 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
     allow_new: a path may end in a new 1x1 patch where no strip can take its
     last pair.  g.used is kept up to date.
     """
-    T, NB, Q, used = g.T, g.NB, g.Q, g.used
+    NB, Q, used = g.NB, g.Q, g.used
     st = _State(g, grown)
     owner = st.owner
     counts = {"extended": 0, "new_1x1": 0, "shifts": 0, "rounds": 0}
@@ -245,12 +244,10 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
             final[i] = (p, s)            # a later change of the same strip wins
         for i in final:
             if i >= 0:
-                for row in grown[i].cells:
-                    for c in row:
-                        for t in c:
-                            if owner[t] == i:
-                                owner[t] = -1
-                                used[t] = 0
+                for t in grown[i].tris():
+                    if owner[t] == i:
+                        owner[t] = -1
+                        used[t] = 0
         for i, (p, s) in final.items():
             if i < 0:
                 i = len(grown)
@@ -258,11 +255,9 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
             else:
                 grown[i] = p
             st.seqs[i] = s
-            for row in p.cells:
-                for c in row:
-                    for t in c:
-                        owner[t] = i
-                        used[t] = 1
+            for t in p.tris():
+                owner[t] = i
+                used[t] = 1
 
     budget = [0]
 

@@ -19,6 +19,7 @@ perimeter).
 from __future__ import annotations
 
 import math
+from itertools import chain
 from operator import itemgetter
 from typing import List
 
@@ -80,6 +81,10 @@ class Growing:
     @property
     def quads(self):
         return len(self.cells) * len(self.cells[0])
+
+    def tris(self):
+        """The patch's triangles, cell by cell in row-major order (two per cell)."""
+        return list(chain.from_iterable(chain.from_iterable(self.cells)))
 
 
 class Grower:
@@ -498,9 +503,7 @@ def to_patches(grown: List[Growing], rep: np.ndarray) -> List[Patch]:
     for p in grown:
         for row in p.grid:
             verts.extend(row)
-        for row in p.cells:
-            for c in row:
-                tris.extend(c)
+        tris.extend(p.tris())
     allv = rep[np.array(verts, dtype=np.int64)]
     allt = np.array(tris, dtype=np.int64)
     out = []

@@ -16,7 +16,7 @@ cut open.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -291,7 +291,7 @@ class _Builder:
             new.append(dict(zip(red, d.values())))
         poly.points, poly.cells = new
         poly.period[axis] = p
-        wkey, wpoly, pid = self.wkey, self.wpoly, self.pid
+        wkey = self.wkey
         for g, v in poly.points.items():
             wkey[v] = g
         return True

@@ -24,10 +24,7 @@ folds.py).
 from __future__ import annotations
 
 import math
-from itertools import chain
 from typing import List
-
-import numpy as np
 
 from .augment import augment, merge_strips
 from .direct import BLOCKED, BOTTOM, LEFT, RIGHT, TOP, Grower, Growing, grow_all, to_patches
@@ -54,10 +51,6 @@ ZONE_NODES = 2000
 
 # ---------------------------------------------------------------------------- growth
 
-def _tris(p: Growing):
-    return list(chain.from_iterable(chain.from_iterable(p.cells)))
-
-
 def _copy(p: Growing) -> Growing:
     return Growing(list(map(list.copy, p.grid)), list(map(list.copy, p.cells)), p.periodic[:],
                    list(map(list.copy, p.sides)))
@@ -71,7 +64,7 @@ def _children(g: Grower, p: Growing, pkey: int, rows, bit, known):
     the zone's triangles to their bits in the keys.  p's triangles are free
     on entry and on return."""
     used = g.used
-    tris = list(chain.from_iterable(chain.from_iterable(p.cells)))
+    tris = p.tris()
     for t in tris:
         used[t] = 1
     verts = set().union(*p.grid)
@@ -178,7 +171,7 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
         return grown
     owner = {}
     for i in released:
-        for t in _tris(grown[i]):
+        for t in grown[i].tris():
             owner[t] = i
             used[t] = 0
 
@@ -218,7 +211,7 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
 
         def key_of(p):
             key = 0
-            for t in _tris(p):
+            for t in p.tris():
                 key |= bit[t]
             return key
 
@@ -262,7 +255,7 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
             st["improved"] += 1
         out.extend(rects[keys[i]] for i in chosen)
     for p in out[len(grown) - len(released):]:
-        for t in _tris(p):
+        for t in p.tris():
             used[t] = 1
     if stats is not None:
         stats.update(st)
