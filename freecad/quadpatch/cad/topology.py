@@ -142,8 +142,8 @@ def _check_cover(dec: Decomposition, T: np.ndarray):
         count = np.bincount(all_t, minlength=m)
         twice = np.flatnonzero(count > 1)
         if len(twice):
-            raise MeshError(f"triangle {int(twice[0])} is used twice (by two patches, or by a patch and the leftover "
-                            f"triangles); {len(twice)} triangle(s) are: the faces would overlap")
+            raise MeshError(f"{len(twice)} triangle(s) are used twice, the first triangle {int(twice[0])} (by two "
+                            "patches, or by a patch and the leftover triangles): the faces would overlap")
     if not tris:
         return
     cell_t = np.concatenate(tris).reshape(-1, 2)
