@@ -4,13 +4,17 @@
     pip install numpy scipy highspy          # not needed by QuadPatch itself
     python3 benchmarks/pool_ilp.py ../shared/meshes/fandisk.obj --runs 10 --trim 3 --price 0.45
     python3 benchmarks/pool_ilp.py ../shared/meshes/fandisk.obj --runs 10 --trim 3 --max-leftover 84
+    python3 benchmarks/pool_ilp.py ../shared/meshes/cow.obj --runs 1 --extend 3 --trim 2 --price 0.4
 
 A research tool behind issue 5's fandisk numbers, not part of the product or
 of CI.  It gathers a pool of valid patches -- those of the improved method
 run with --runs seed orders (the default order, then quality perturbed by
-10 %) at leftover prices 0.4 and 1, every sub-rectangle of each trimmed by up
-to --trim rows or columns per side, and every single candidate quad -- and
-lets an exact MIP solver (HiGHS) choose disjoint patches from it:
+10 %) at leftover prices 0.4 and 1; with --extend K each of those grown by up
+to K rows on each side into whatever lies there (a neighbour's rows, so that
+with trims a row can move from one patch to the next); every sub-rectangle
+of all these trimmed by up to --trim rows or columns per side; and every
+single candidate quad -- and lets an exact MIP solver (HiGHS) choose disjoint
+patches from it:
 
 * with --price P: the fewest patches + P x leftover triangles (the improved
   method's own objective, see repack.py);
@@ -36,40 +40,80 @@ sys.path[:0] = [REPO, os.path.join(REPO, "tests")]
 
 from freecad.quadpatch.core.model import Params  # noqa: E402
 from freecad.quadpatch.core.quality import candidate_quads  # noqa: E402
-from freecad.quadpatch.core.repack import improved_patches  # noqa: E402
+from freecad.quadpatch.core.direct import Grower  # noqa: E402
+from freecad.quadpatch.core.repack import improved_growing  # noqa: E402
 from freecad.quadpatch.core.topology import build_topology, check_input  # noqa: E402
 from meshgen import read_obj  # noqa: E402
 
 
-def pool_of_patches(topo, cand, runs, trim, seed=0):
+def _trims(cells, trim, add):
+    """Every sub-rectangle of a (h, w, 2) array of cell triangles trimmed by up to trim per side."""
+    h, w = cells.shape[:2]
+    for r0 in range(min(trim, h - 1) + 1):
+        for r1 in range(h, max(h - trim, r0 + 1) - 1, -1):
+            for c0 in range(min(trim, w - 1) + 1):
+                for c1 in range(w, max(w - trim, c0 + 1) - 1, -1):
+                    add(cells[r0:r1, c0:c1].ravel().tolist())
+
+
+def _extensions(g: Grower, p, rows):
+    """p grown by 1..rows rows on each side in turn, every other triangle
+    taken as free (g.used holds only p's own), as cell arrays."""
+    from freecad.quadpatch.core.repack import _copy
+    out = []
+    base = bytes(g.used)
+    for side in range(4):
+        q = _copy(p)
+        verts = set().union(*q.grid)
+        for t in q.tris():
+            g.used[t] = 1
+        for _ in range(rows):
+            got = g.try_side(q, side, verts, [None] * 4)
+            if got is None:
+                break
+            _, w, chosen, wraps = got
+            g.apply(q, side, w, chosen, wraps, verts)
+            if any(q.periodic):
+                break
+            out.append(np.array(q.cells).reshape(len(q.cells), len(q.cells[0]), 2))
+        g.used[:] = base
+    return out
+
+
+def pool_of_patches(topo, cand, runs, trim, extend=0, seed=0):
     rng = np.random.default_rng(seed)
     pool = set()
     greedy = []
     m = len(topo.tri)
+    fresh = Grower(topo, cand) if extend else None
+
+    def add(tris):
+        pool.add(tuple(sorted(tris)))
+
     for run in range(runs):
         q = cand.q if run == 0 else cand.q * (1 + 0.1 * rng.standard_normal(len(cand.q)))
         order = np.argsort(q, kind="stable")
         c = replace(cand, t=cand.t[order], corners=cand.corners[order], q=cand.q[order], k=cand.k[order])
         for price in (0.4, 1.0):
-            patches = improved_patches(topo, c, price=price)
-            greedy.append((run, price, len(patches), m - sum(2 * p.quads for p in patches)))
-            for p in patches:
-                h, w = p.shape
-                cells = p.triangles.reshape(h, w, 2)
+            _, grown = improved_growing(topo, c, price=price)
+            greedy.append((run, price, len(grown), m - sum(2 * p.quads for p in grown)))
+            for p in grown:
+                add(p.tris())
                 if any(p.periodic):
-                    pool.add(tuple(sorted(p.triangles.tolist())))
                     continue
-                for r0 in range(min(trim, h - 1) + 1):
-                    for r1 in range(h, max(h - trim, r0 + 1) - 1, -1):
-                        for c0 in range(min(trim, w - 1) + 1):
-                            for c1 in range(w, max(w - trim, c0 + 1) - 1, -1):
-                                pool.add(tuple(sorted(cells[r0:r1, c0:c1].ravel().tolist())))
+                shapes = [np.array(p.cells).reshape(len(p.cells), len(p.cells[0]), 2)]
+                if extend:
+                    shapes += _extensions(fresh, p, extend)
+                for cells in shapes:
+                    _trims(cells, trim, add)
     for a, b in cand.t.tolist():
         pool.add((min(a, b), max(a, b)))
     return sorted(pool), greedy
 
 
-def solve(columns, m, price=None, max_leftover=None, seconds=600.0):
+def solve(columns, m, price=None, max_leftover=None, seconds=600.0, chosen=None):
+    """(patches, leftover, solver status) of the best choice; chosen, a list,
+    gets the chosen columns' indices."""
     import highspy
     import scipy.sparse as sp
     n = len(columns)
@@ -95,6 +139,8 @@ def solve(columns, m, price=None, max_leftover=None, seconds=600.0):
     h.passModel(lp)
     h.run()
     x = np.asarray(h.getSolution().col_value) > 0.5
+    if chosen is not None:
+        chosen.extend(np.flatnonzero(x).tolist())
     return int(x.sum()), int(m - sizes[x].sum()), h.modelStatusToString(h.getModelStatus())
 
 
@@ -103,6 +149,7 @@ def main(argv=None):
     ap.add_argument("mesh", help="an OBJ file")
     ap.add_argument("--runs", type=int, default=10, help="seed orders of the improved method in the pool")
     ap.add_argument("--trim", type=int, default=3, help="rows/columns trimmed per side for sub-rectangles")
+    ap.add_argument("--extend", type=int, default=0, help="rows each patch is also grown by on each side")
     ap.add_argument("--price", type=float, default=None, help="minimise patches + PRICE x leftover triangles")
     ap.add_argument("--max-leftover", type=int, default=None, help="minimise patches with at most this many leftover")
     ap.add_argument("--seconds", type=float, default=600.0, help="solver time limit")
@@ -114,7 +161,7 @@ def main(argv=None):
     p = Params()
     cand = candidate_quads(topo, p.q_max, p.phi_min, p.phi_floor)
     t0 = time.perf_counter()
-    columns, greedy = pool_of_patches(topo, cand, a.runs, a.trim)
+    columns, greedy = pool_of_patches(topo, cand, a.runs, a.trim, a.extend)
     for run, price, n_p, n_l in greedy[:6]:
         print(f"greedy run {run} at price {price}: {n_p} patches, {n_l} leftover")
     print(f"pool: {len(columns):,} patches ({time.perf_counter() - t0:.1f} s)")

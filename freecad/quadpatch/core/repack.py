@@ -262,12 +262,19 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
     return out
 
 
-def improved_patches(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
-                     zone_quads: int = ZONE_PATCH_QUADS) -> List[Patch]:
-    """Greedy rows (direct.py), then each small-patch zone packed exactly."""
+def improved_growing(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
+                     zone_quads: int = ZONE_PATCH_QUADS):
+    """(grower, patches as Growing): greedy rows (direct.py), then each
+    small-patch zone packed exactly, then augmenting paths and strip joins."""
     g, grown = grow_all(topo, cand)
     if zone_quads >= 1:
         grown = repack_zones(g, topo, cand, grown, price, zone_quads)
         # Leftover triangles covered through strips, then strips joined end to end.
         grown = merge_strips(g, augment(g, grown, allow_new=price * 2 > 1))
-    return to_patches(grown, topo.rep)
+    return g, grown
+
+
+def improved_patches(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
+                     zone_quads: int = ZONE_PATCH_QUADS) -> List[Patch]:
+    """The improved method's patches (see improved_growing)."""
+    return to_patches(improved_growing(topo, cand, price, zone_quads)[1], topo.rep)
