@@ -93,3 +93,15 @@ def test_odd_vertex_lines_never_break_reading(tmp_path, junk):
         assert isinstance(exc, MeshError)
         return
     assert len(T) >= 4 and np.all(np.isfinite(V))
+    # A line of two numbers is not a triple, so the rest keep their digits; a
+    # triple that is not three finite numbers sends the whole file back to
+    # FreeCAD's float32 points (meshio.exact_points).
+    c32 = CORNERS.astype(np.float32)
+    hits = 0
+    for x in V:
+        hit = np.all(x.astype(np.float32) == c32, axis=1)
+        if hit.any():
+            hits += 1
+            expect = CORNERS[hit][0] if junk == "v 1 2\n" else c32[hit][0].astype(np.float64)
+            assert np.array_equal(x, expect), (x, expect)
+    assert hits >= 4

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 import meshgen
 from invariants import check_decomposition
-from freecad.quadpatch.core import decompose, direct, repack
+from freecad.quadpatch.core import direct, repack
 from freecad.quadpatch.core.model import Params
 
 PHI_FLOOR = Params().phi_floor
@@ -265,28 +265,3 @@ def test_patches_own_their_arrays():
     for p in dec.patches:
         assert p.grid.base is None and p.triangles.base is None
 
-
-def test_row_dp_going_on_from_its_state_equals_starting_again(monkeypatch):
-    """Greedy growth lets the row DP of a side go on when the side gained an
-    edge at its end; that must give exactly the row (and state) of a DP run
-    from scratch."""
-    orig = direct.Grower.extend
-    went_on = []
-
-    def both(self, tks, line, closed, state=None):
-        holds = state is not None and state[0] == len(tks) - 1 > 0 and self._state_holds(state)
-        got = orig(self, tks, line, closed, state)
-        kept = self.state
-        fresh = orig(self, tks, line, closed)
-        assert got == fresh
-        assert (kept is None) == (self.state is None)
-        if kept is not None:
-            assert kept == self.state
-        self.state = kept
-        went_on.append(holds)
-        return got
-
-    monkeypatch.setattr(direct.Grower, "extend", both)
-    v, t = meshgen.curved_grid(30, 40, seed=1)
-    decompose(meshgen.perturb(v, 0.25, seed=1), t, method="improved")
-    assert any(went_on)

@@ -45,19 +45,35 @@ def _freecad_message(exc):
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _check_stl(path):
-    """Catch truncated STL files, which FreeCAD reads partially without a word."""
+def _stl_text_tail(path):
+    """The file's last 4 kB (right-stripped) if it is an ASCII STL, else None.
+
+    "solid" opens ASCII files but also many binary headers, so an ASCII file
+    must also say "facet" near its start or end (or be under 84 bytes).
+    """
     size = os.path.getsize(path)
     with open(path, "rb") as f:
         head = f.read(84)
-        if head[:5].lower() == b"solid":
-            f.seek(max(0, size - 4096))
-            tail = f.read().rstrip()
-            if b"facet" in head.lower() or b"facet" in tail.lower() or size < 84:
-                last = tail.splitlines()[-1].strip().lower() if tail else b""
-                if not last.startswith(b"endsolid"):
-                    raise MeshError(f"{path}: the ASCII STL file is truncated (it does not end with 'endsolid')")
-                return
+        if head[:5].lower() != b"solid":
+            return None
+        f.seek(max(0, size - 4096))
+        tail = f.read().rstrip()
+    if b"facet" in head.lower() or b"facet" in tail.lower() or size < 84:
+        return tail
+    return None
+
+
+def _check_stl(path):
+    """Catch truncated STL files, which FreeCAD reads partially without a word."""
+    size = os.path.getsize(path)
+    tail = _stl_text_tail(path)
+    if tail is not None:
+        last = tail.splitlines()[-1].strip().lower() if tail else b""
+        if not last.startswith(b"endsolid"):
+            raise MeshError(f"{path}: the ASCII STL file is truncated (it does not end with 'endsolid')")
+        return
+    with open(path, "rb") as f:
+        head = f.read(84)
         if len(head) < 84:
             raise MeshError(f"{path}: too short to be an STL file ({size} bytes)")
         count = int.from_bytes(head[80:84], "little")
@@ -76,13 +92,14 @@ _PATTERNS = {".obj": re.compile(rb"^[ \t]*v" + _TRIPLE, re.M),
 
 def _text_points(path):
     """(K, 3) float64 coordinate triples as written in an OBJ or ASCII STL file, or None."""
-    pattern = _PATTERNS.get(os.path.splitext(path)[1].lower())
+    ext = os.path.splitext(path)[1].lower()
+    pattern = _PATTERNS.get(ext)
     if pattern is None or os.path.getsize(path) > 64 * EXACT_MAX_POINTS:
         return None
+    if ext == ".stl" and _stl_text_tail(path) is None:
+        return None  # binary STL: float32 is what the file holds
     with open(path, "rb") as fh:
         data = fh.read()
-    if path.lower().endswith(".stl") and not data[:5].lower() == b"solid":
-        return None  # binary STL: float32 is what the file holds
     found = pattern.findall(data)
     if not found or len(found) > EXACT_MAX_POINTS:
         return None
@@ -96,7 +113,9 @@ def exact_points(path, vertices):
     """``vertices`` (FreeCAD's float32 points) with the file's own double-precision digits where they are known.
 
     A point keeps its float32 value where the file has no triple rounding to
-    it, or two different ones.
+    it, or two different ones; all points keep it when a vertex line of the
+    file does not hold three finite numbers (FreeCAD's reading of such a line
+    is its own, so the triples cannot be matched up safely).
     """
     P = _text_points(path)
     if P is None or not np.all(np.isfinite(P)):
@@ -116,7 +135,7 @@ def exact_points(path, vertices):
     use = from_file & ~clash
     gv = group[n_file:]
     out = V.copy()
-    ok = use[gv] & np.all(value[gv].astype(np.float32) == V.astype(np.float32), axis=1)
+    ok = use[gv]       # a group is one float32 value, so the file's triple rounds to the point
     out[ok] = value[gv][ok]
     return out
 

@@ -194,25 +194,9 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
     st = _State(g, grown)
     owner = st.owner
     counts = {"extended": 0, "new_1x1": 0, "shifts": 0, "rounds": 0}
-    shiftable = {}
 
     def free(t):
         return t >= 0 and not used[t]
-
-    def can_shift(s):
-        """Whether the strip s re-paired shifted by one keeps candidate
-        quads inside it (its rungs are candidate diagonals)."""
-        key = tuple(s)
-        ok = shiftable.get(key)
-        if ok is None:
-            ok = True
-            for j in range(1, len(s) - 1, 2):
-                e = _adjacent_edge(NB, s[j], s[j + 1])
-                if e < 0 or Q[3 * s[j] + e] == INF:
-                    ok = False
-                    break
-            shiftable[key] = ok
-        return ok
 
     def extend_with(x, y):
         """Lay the free pair (x, y) at the end of a strip next to it."""
@@ -292,7 +276,7 @@ def augment(g: Grower, grown: List[Growing], allow_new: bool = False, stats=None
             if i < 0 or any(c[0] == i for c in path):
                 continue
             s = st.seq(i)
-            if s is None or not can_shift(s):
+            if s is None:
                 continue
             if y == s[0]:
                 new = [x] + s[:-1]

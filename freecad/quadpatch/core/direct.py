@@ -110,7 +110,6 @@ class Grower:
         opp[3 * t1 + k1] = tri[t0, (k0 + 2) % 3]
         self.OPP = opp.tolist()
         self.used = bytearray((~topo.valid).astype(np.uint8).tobytes())
-        self.state = None
 
     def ranks(self):
         """RANK[3*t + k]: rank of the candidate quad across edge k of t, or -1
@@ -125,7 +124,7 @@ class Grower:
         return self._rank
 
     # ------------------------------------------------------------------ one row
-    def extend(self, tks, line, closed, state=None):
+    def extend(self, tks, line, closed):
         """Best new row across a side; None when no row can be laid (nor
         can one once more triangles are used), False when the best row
         cannot be used (it would not close, or holds a triangle twice).
@@ -134,43 +133,26 @@ class Grower:
         side's vertices.  Returns (w, chosen, total Q) where w are the new
         vertices (one per side vertex) and chosen holds per new cell
         (w_left, w_right, t, t2, q).
-
-        Afterwards self.state holds the DP's state when its pass over the
-        side was complete (else None).  Passed back as ``state`` for the same
-        side with one more edge at its end, the DP goes on from it instead
-        of starting again -- if, as the caller guarantees, no triangle was
-        freed since, and if none it looked at was used since (checked here),
-        which makes the result the same as from scratch.
         """
         NB, used = self.NB, self.used
-        self.state = None
         k = len(tks)
         if k == 1:
             return self._extend1(tks[0], line[0], closed)
-        if state is not None and state[0] == k - 1 and self._state_holds(state):
-            _, across, opts, backs, pA, pB, cA, cB = state
-            ti, ki = tks[-1]
+        across = []
+        for ti, ki in tks:                  # cheap test first: the row's first triangles are free
             t = NB[3 * ti + ki]
             if t < 0 or used[t]:
                 return None
             across.append(t)
-            cells = zip(tks[-1:], across[-1:], line[-2:-1])
-        else:
-            across = []
-            for ti, ki in tks:                  # cheap test first: the row's first triangles are free
-                t = NB[3 * ti + ki]
-                if t < 0 or used[t]:
-                    return None
-                across.append(t)
-            # Two-state DP along the side: neighbouring cells share a new vertex.
-            # Per cell, option A pairs t across the edge after the side edge, B
-            # across the edge before it (either may be missing: None, cost INF);
-            # ties go to A, and to the earlier predecessor, as everywhere.
-            opts = []
-            backs = [None]
-            pA = pB = None
-            cA = cB = INF
-            cells = zip(tks, across, line)
+        # Two-state DP along the side: neighbouring cells share a new vertex.
+        # Per cell, option A pairs t across the edge after the side edge, B
+        # across the edge before it (either may be missing: None, cost INF);
+        # ties go to A, and to the earlier predecessor, as everywhere.
+        opts = []
+        backs = [None]
+        pA = pB = None
+        cA = cB = INF
+        cells = zip(tks, across, line)
         T, Q, OPP = self.T, self.Q, self.OPP
         for (ti, _), t, u in cells:
             b = 3 * t
@@ -224,7 +206,6 @@ class Grower:
                 backs.append((bA, bB))
             opts.append((oA, oB))
             pA, pB, cA, cB = oA, oB, nA, nB
-        self.state = (k, across, opts, backs, pA, pB, cA, cB)
         s = 0 if cA <= cB else 1
         total = cA if s == 0 else cB
         if total == INF:
@@ -241,17 +222,6 @@ class Grower:
         if len(set(tris)) != len(tris):
             return False
         return w, chosen, total
-
-    def _state_holds(self, state):
-        """Are all triangles the DP state looked at and found free still free?"""
-        used = self.used
-        for t in state[1]:
-            if used[t]:
-                return False
-        for oA, oB in state[2]:
-            if oA is not None and used[oA[3]] or oB is not None and used[oB[3]]:
-                return False
-        return True
 
     def _extend1(self, tk, u, closed):
         """extend() for a one-edge side: the better of the (at most) two cells."""
@@ -286,14 +256,13 @@ class Grower:
             return False
         return w, [best], best[4]
 
-    def try_side(self, p: Growing, side, verts, cache, states=None):
+    def try_side(self, p: Growing, side, verts, cache):
         """(mean Q, w, chosen, wraps) for a new row across side, or None.
 
         cache[side] keeps the last row computed for an unchanged side; it is
         reused while all its triangles are still free.  BLOCKED there means
         that no row can be laid across the side (extend() gave None), which
-        stays true while the side is unchanged.  states[side], if given, is
-        the DP state of the last row computed for the side (see extend()).
+        stays true while the side is unchanged.
         """
         got = cache[side]
         if got is BLOCKED:
@@ -308,30 +277,15 @@ class Grower:
                     break
         if got is None:
             tks = p.sides[side]
-            if len(tks) == 1:       # one edge: only the side's first vertex is needed
-                ti, ki = tks[0]
-                t = self.NB[3 * ti + ki]
-                if t < 0 or self.used[t]:
-                    cache[side] = BLOCKED
-                    return None
-                got = self._extend1(tks[0], g[0][-1] if side == RIGHT else (g[-1][0] if side == BOTTOM else g[0][0]),
-                                    closed)
-                if states is not None:
-                    states[side] = None
+            if side == TOP:
+                line = g[0]
+            elif side == BOTTOM:
+                line = g[-1]
+            elif side == LEFT:
+                line = list(map(_FIRST, g))
             else:
-                if side == TOP:
-                    line = g[0]
-                elif side == BOTTOM:
-                    line = g[-1]
-                elif side == LEFT:
-                    line = list(map(_FIRST, g))
-                else:
-                    line = list(map(_LAST, g))
-                if states is None:
-                    got = self.extend(tks, line, closed)
-                else:
-                    got = self.extend(tks, line, closed, states[side])
-                    states[side] = self.state
+                line = list(map(_LAST, g))
+            got = self.extend(tks, line, closed)
             if not got:
                 if got is None:
                     cache[side] = BLOCKED
@@ -446,7 +400,6 @@ class Grower:
         verts = set().union(*p.grid)
         blocked = [False] * 4
         cache = [None] * 4
-        states = [None] * 4
         turn = 0
         while True:
             if p.periodic[0]:
@@ -459,7 +412,7 @@ class Grower:
                 side = (turn + i) % 4
                 if blocked[side]:
                     continue
-                got = self.try_side(p, side, verts, cache, states)
+                got = self.try_side(p, side, verts, cache)
                 if got is None:
                     blocked[side] = True
                     continue
@@ -473,11 +426,6 @@ class Grower:
             self.apply(p, side, w, chosen, wraps, verts)
             # Only the opposite side keeps its vertices (and so its row).
             cache[side] = cache[(side + 1) % 4] = cache[(side + 3) % 4] = None
-            # A row on the bottom or right adds an edge at the end of the two
-            # sides beside it, whose DP can go on (used triangles only grow).
-            states[side] = None
-            if side == TOP or side == LEFT or wraps:
-                states[(side + 1) % 4] = states[(side + 3) % 4] = None
             if big:
                 turn = (side + 1) % 4
 

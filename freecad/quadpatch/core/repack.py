@@ -10,11 +10,13 @@ the zone holds is listed (growing from each of its quads by the same best-row
 rule as direct.py) and a branch and bound picks the disjoint set of least
 cost, where a patch costs 1 and a leftover triangle costs ``leftover_price``.
 The greedy result is the first incumbent, so a zone only ever gets cheaper.
+Then augmenting paths through 1xk strips take in leftover triangles, and
+strips that meet end to end are joined (augment.py); neither adds a patch.
 
 ``price`` = 1 minimises CAD faces (patches + leftover triangles) and keeps
 every 1x1 patch that cannot be bettered.  Below 1/2 a 1x1 patch is not worth
 its face: the packer uses its two triangles elsewhere or leaves them.  That
-is what meets the issue-5 patch targets (bunny 993 patches at 97.8 %,
+is what meets the issue-5 patch targets (bunny 991 patches at 97.7 %,
 fandisk 132 at 99.0 %), at the price of some coverage and, on fandisk, 30
 more CAD faces than price 1 -- see ``LEFTOVER_PRICE``.
 
@@ -222,8 +224,8 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
             for r in sorted((r0, r1, r2)):     # the triangle's candidates, best first
                 if r < 0:
                     continue
-                a, b = T0[r], T1[r]
-                if (a == t or b == t) and not used[a] and not used[b]:
+                a, b = T0[r], T1[r]         # a candidate of t's: t is a or b
+                if not used[a] and not used[b]:
                     key = bit[a] | bit[b]
                     if key not in rects:
                         p = g.seed(a, b, corners[4 * r:4 * r + 4], take=False)
@@ -265,7 +267,8 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
 def improved_growing(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
                      zone_quads: int = ZONE_PATCH_QUADS):
     """(grower, patches as Growing): greedy rows (direct.py), then each
-    small-patch zone packed exactly, then augmenting paths and strip joins."""
+    small-patch zone packed exactly, then augmenting paths and strip joins.
+    zone_quads = 0 stops after the greedy rows (no zones, paths or joins)."""
     g, grown = grow_all(topo, cand)
     if zone_quads >= 1:
         grown = repack_zones(g, topo, cand, grown, price, zone_quads)
