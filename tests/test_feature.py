@@ -365,3 +365,25 @@ def test_real_layers_follow_method_and_leftover_price(doc):
     doc.recompute()
     assert obj.Status == "OK" and shown(obj) == dear
     assert obj.Faces == len(obj.Shape.Faces) == dear[0] + dear[1]
+
+
+def test_real_layers_check_memory_once_before_the_work(doc, monkeypatch):
+    """As run_convert: the CAD check before decomposing, not again after it
+    (where the decomposition's own memory would count against the mesh)."""
+    from freecad.quadpatch.cad.build import CAD_BYTES_PER_TRIANGLE
+    from freecad.quadpatch.core import pipeline
+    mesh = add_mesh(doc)
+    ntri = mesh.Mesh.CountFacets
+    calls = []
+
+    def free():   # plenty for the first (CAD) check, then only enough for the core's own
+        calls.append(1)
+        return int(ntri * CAD_BYTES_PER_TRIANGLE / 0.8) + 1 if len(calls) == 1 else int(ntri * 2400 / 0.8)
+    monkeypatch.setattr(pipeline, "available_memory", free)
+    obj = make_patches(mesh)
+    assert obj.Status == "OK", obj.Status
+    assert len(calls) == 2
+    monkeypatch.setattr(pipeline, "available_memory", lambda: 1000)
+    obj.touch()
+    doc.recompute()
+    assert "converting it to CAD surfaces" in obj.Status and "memory" in obj.Status

@@ -282,7 +282,7 @@ def build(obj):
     """
     from .meshio import mesh_to_arrays
     from .core import decompose
-    from .cad import build_shape
+    from .cad import build_shape, check_cad_memory
 
     source = obj.Source
     if source is None:
@@ -299,11 +299,12 @@ def build(obj):
                     method=str(values["Method"])).validated()
     vertices, triangles = mesh_to_arrays(source.Mesh)
     degree, keep = int(values["Degree"]), bool(values["KeepTriangles"])
+    check_cad_memory(len(triangles))     # before the work, as run_convert does
 
     def compute(progress):
         # Only numpy and new Part shapes in here: it may run on a worker thread.
         dec = decompose(vertices, triangles, params=params, progress=progress)
-        return dec, build_shape(dec, degree=degree, keep_triangles=keep, progress=progress)
+        return dec, build_shape(dec, degree=degree, keep_triangles=keep, progress=progress, memory_guard=False)
 
     dec, res = _run(compute, obj.Label)
     report = res.report

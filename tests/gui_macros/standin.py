@@ -83,7 +83,7 @@ def decompose(vertices, triangles, params=None, progress=None, **overrides):
                          stats={"patches": len(patches)})
 
 
-def build_shape(dec, degree=3, keep_triangles=True, progress=None):
+def build_shape(dec, degree=3, keep_triangles=True, progress=None, memory_guard=True):
     import FreeCAD
     import Part
     if not 1 <= int(degree) <= 5:
@@ -117,7 +117,8 @@ def install(monkeypatch):
     meshio = types.ModuleType("freecad.quadpatch.meshio")
     meshio.mesh_to_arrays, meshio.MeshError = mesh_to_arrays, MeshError
     cad = types.ModuleType("freecad.quadpatch.cad")
-    cad.build_shape = build_shape
+    from freecad.quadpatch.cad.build import check_cad_memory   # the real check: it needs no FreeCAD
+    cad.build_shape, cad.check_cad_memory = build_shape, check_cad_memory
     for name, module in (("freecad.quadpatch.meshio", meshio), ("freecad.quadpatch.cad", cad)):
         monkeypatch.setitem(sys.modules, name, module)
         monkeypatch.setattr(pkg, name.rsplit(".", 1)[1], module, raising=False)

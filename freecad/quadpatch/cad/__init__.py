@@ -4,11 +4,11 @@ FreeCAD is imported only when a function that needs it is called, so this
 package can be imported (and its numpy parts tested) without FreeCAD.
 """
 
-__all__ = ["build_shape", "BuildResult", "export_step", "export_iges", "render_png", "run_convert"]
+__all__ = ["build_shape", "BuildResult", "check_cad_memory", "export_step", "export_iges", "render_png", "run_convert"]
 
 
 def __getattr__(name):
-    if name in ("build_shape", "BuildResult"):
+    if name in ("build_shape", "BuildResult", "check_cad_memory"):
         from . import build
         return getattr(build, name)
     if name in ("export_step", "export_iges"):

@@ -46,8 +46,8 @@ def power_of_ten_at_most(bound: float) -> float:
 
 
 def round_to(P, q: float) -> np.ndarray:
-    """P rounded to multiples of q: the one formula, so that a face's side poles and its
-    edge curves' poles, rounded in different places, stay bit-identical."""
+    """P rounded to multiples of q: the one formula, so that equal poles rounded in different
+    places (a face's side row and its edge curve's poles, where their knots agree) stay equal."""
     return np.round(np.asarray(P, dtype=np.float64) / q) * q
 
 
@@ -92,7 +92,8 @@ class BrepText:
         return start, self._size
 
     # ---- geometry (indices are 1-based, as in the format) -------------------
-    def _rounded(self, P):
+    def rounded(self, P):
+        """P rounded to the pole quantum (as it is when there is none)."""
         P = np.asarray(P, dtype=np.float64)
         return round_to(P, self.quantum) if self.quantum > 0 else P
 
@@ -101,7 +102,7 @@ class BrepText:
 
         Returns the index of the first; the others follow.
         """
-        start, _ = self._num(self._rounded(poles))
+        start, _ = self._num(self.rounded(poles))
         first = len(self.curves3d) + 1
         add = self.curves3d.append
         for d, c, m in zip(degrees, counts, mults):
@@ -121,10 +122,11 @@ class BrepText:
                               f"\n {_knots(knots, mults)}\n"))
         return len(self.curves2d)
 
-    def bspline_surface(self, net, rounded: bool = False) -> int:
-        """rounded: the net's poles are already rounded (netround.round_net) and are written as they are
-        (rounding k * coarse again to the fine quantum would change last bits and lengthen the numbers)."""
-        P = np.asarray(net.poles, dtype=np.float64) if rounded else self._rounded(net.poles)
+    def bspline_surface(self, net) -> int:
+        """The net's poles are written as they are: the caller rounds them (netround.round_net for
+        patches; rounding k * coarse again to the fine quantum would change last bits and lengthen
+        the numbers)."""
+        P = np.asarray(net.poles, dtype=np.float64)
         self.surfaces.append((
             f"9 0 0 {int(net.uperiodic)} {int(net.vperiodic)} {net.degree} {net.degree} "
             f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  ", *self._num(P),

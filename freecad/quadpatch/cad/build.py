@@ -36,6 +36,16 @@ MAX_EDGE_CHECKS = 5_000
 CAD_BYTES_PER_TRIANGLE = 3200
 
 
+def check_cad_memory(ntri: int) -> None:
+    """Refuse up front (MeshError) a mesh whose conversion would exhaust the machine.
+
+    Callers that decompose first check here before decomposing and pass
+    ``memory_guard=False`` to build_shape: checked after it, the
+    decomposition's own memory would count against the mesh.
+    """
+    pipeline.check_memory(ntri, bytes_per_triangle=CAD_BYTES_PER_TRIANGLE, what="converting it to CAD surfaces")
+
+
 @dataclass
 class BuildResult:
     """shape: Part.Solid, Part.Shell or Part.Compound; face_patch: patch index per shape face (-1: triangle)."""
@@ -140,10 +150,9 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
     than one component gives a ``Part.Compound``.  Raises MeshError for bad
     input (degree other than 1 or 3, malformed patches, nothing to build)
-    and for a mesh too big for the available memory (CAD_BYTES_PER_TRIANGLE;
+    and for a mesh too big for the available memory (check_cad_memory;
     ``memory_guard=False`` for a caller that checked before decomposing, as
-    run_convert does: checked again here, the decomposition's own memory would
-    count against the mesh).
+    run_convert and the document feature do).
     ``fit_volume`` (default) shortens the tangent handles of a coarse closed
     mesh until the solid's volume is within 0.4 % of the mesh's.
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
@@ -175,8 +184,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     if not isinstance(decomposition, Decomposition):
         raise MeshError("build_shape needs a Decomposition from freecad.quadpatch.core.decompose")
     if memory_guard:
-        pipeline.check_memory(len(decomposition.triangles), bytes_per_triangle=CAD_BYTES_PER_TRIANGLE,
-                              what="converting it to CAD surfaces")
+        check_cad_memory(len(decomposition.triangles))
     seconds = {}
     t0 = time.perf_counter()
     tell("geometry", 0.0)

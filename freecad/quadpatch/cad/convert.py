@@ -12,7 +12,7 @@ import os
 import time
 
 from ..atomic import write_text_atomic
-from ..core import MeshError, Params, decompose, pipeline
+from ..core import MeshError, Params, decompose
 from ..core.model import without_timings
 from .export import export_iges, export_step
 
@@ -48,7 +48,7 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
     folder that does not exist.
     """
     from ..meshio import read_mesh
-    from .build import CAD_BYTES_PER_TRIANGLE, build_shape
+    from .build import build_shape, check_cad_memory
 
     def tell(stage, frac):
         if progress is not None:
@@ -67,8 +67,7 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
     vertices, triangles = read_mesh(mesh_path)
     # Before the decomposition, so that a mesh too big for the CAD stage is
     # refused in seconds rather than after minutes of work.
-    pipeline.check_memory(len(triangles), bytes_per_triangle=CAD_BYTES_PER_TRIANGLE,
-                          what="converting it to CAD surfaces")
+    check_cad_memory(len(triangles))
     seconds["read"] = time.perf_counter() - t0
     tell("read", 1.0)
 

@@ -10,8 +10,9 @@ pin the vertices down.  All other interior poles (the clamped ring, the extra
 rows at C0/C1 knot lines) are rounded to a coarse quantum first; the central
 poles are then solved again so that the surface passes exactly through the
 interior vertices with those rounded neighbours, and rounded to the fine
-quantum like every other pole.  Side poles are left alone: they are the edge
-curves' own, and must stay identical to what the neighbouring face sees.
+quantum like every other pole.  Side poles keep the fine quantum: they come
+from the edge curves (a knot-refined copy where the side has more knots than
+its curve), so they stay within tolerance of what the neighbouring face sees.
 
 The vertex error is then that of the fine rounding alone (the central basis
 weights sum to at most one); the surface between vertices moves by a few
@@ -28,7 +29,7 @@ from dataclasses import replace
 import numpy as np
 
 from .breptext import power_of_ten_at_most, round_to
-from .splines import full_knots, thomas
+from .splines import CACHE_PATTERNS, full_knots, groups, thomas
 
 #: Coarse poles are rounded to a power of ten at most this fraction of the bounding-box diagonal.
 COARSE_FRACTION = 1e-6
@@ -103,20 +104,18 @@ _SYSTEMS: dict = {}
 
 def prepare(mults_list) -> None:
     """Set up the central systems of these knot sequences in one batch (see _system)."""
-    todo = sorted({tuple(int(x) for x in m) for m in mults_list} - _SYSTEMS.keys())
-    if len(_SYSTEMS) + len(todo) > 200_000:
+    if len(_SYSTEMS) > CACHE_PATTERNS:
         _SYSTEMS.clear()
+    todo = sorted({tuple(int(x) for x in m) for m in mults_list} - _SYSTEMS.keys())
     # only clamped cubic knot sequences (periodic nets and other degrees are rounded fine throughout)
     made = {mults: None for mults in todo if not _clamped_cubic(mults)}
     todo = [mults for mults in todo if mults not in made]
     made.update({mults: _system(mults, N, first) for mults, (N, first) in zip(todo, _local_bases(todo))})
     # The small systems' inverses, by one batched tridiagonal solve per size: LAPACK's inv costs
     # more per call than the work here, and its threads stall on a busy machine.
-    by_size = {}
-    for mults, sysm in made.items():
-        if sysm is not None and sysm[4] is not None:
-            by_size.setdefault(len(sysm[2]), []).append(mults)
-    for size, group in by_size.items():
+    dense = [mults for mults, sysm in made.items() if sysm is not None and sysm[4] is not None]
+    for size, idx in groups([len(made[mults][2]) for mults in dense]):
+        group = [dense[i] for i in idx]
         sub, diag, sup = (np.stack([made[mults][3][c] for mults in group], axis=1) for c in range(3))
         eye = np.broadcast_to(np.eye(size)[:, None, :], (size, len(group), size))
         inv = np.moveaxis(thomas(sub, diag, sup, eye), 1, 0)   # (systems, size, size): A^-1

@@ -28,7 +28,7 @@ from typing import List
 import numpy as np
 
 from .edgecurves import MeshEdges
-from .splines import (C1, _blossom_tables, bezier_to_bspline, bezier_to_bspline_lines, bspline_to_bezier,
+from .splines import (C1, _blossom_tables, groups, bezier_to_bspline, bezier_to_bspline_lines, bspline_to_bezier,
                       hermite_bezier_lines, mults_for)
 
 
@@ -119,12 +119,6 @@ def _interpolate_lines(X, cont, first, last, counts, scale):
     return B
 
 
-def _groups(sizes):
-    """(size, indices) for every distinct value in sizes, indices in increasing order."""
-    sizes = np.asarray(sizes)
-    return [(int(s), np.flatnonzero(sizes == s)) for s in np.unique(sizes)]
-
-
 def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
     """Degree-3 tensor-product splines through the grids gs with the canonical sides (module docstring).
 
@@ -138,7 +132,7 @@ def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
     cu = [None] * count
     cv = [None] * count
     rows = [None] * count          # (3m+1, n+1, 3): the splines along u through every grid column
-    for m, idx in _groups(ms):
+    for m, idx in groups(ms):
         G = [gs[i] for i in idx]
         s_v0 = np.stack([g[:, 0] for g in G])           # v = 0, along u
         s_vn = np.stack([g[:, -1] for g in G])
@@ -153,7 +147,7 @@ def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
             cu[i] = c[t]
             o += counts[t]
     bez = [None] * count           # (3m+1, 3n+1, 3): the full Bezier net
-    for n, idx in _groups(ns):
+    for n, idx in groups(ns):
         G = [gs[i] for i in idx]
         s_u0 = np.stack([g[0, :] for g in G])           # u = 0, along v
         s_um = np.stack([g[-1, :] for g in G])
@@ -170,7 +164,7 @@ def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
     vmults = [mults_for(c) for c in cv]
     _blossom_tables(umults + vmults)     # every conversion table in one pass
     half = [None] * count          # (poles along u, 3n+1, 3)
-    for m, idx in _groups(ms):
+    for m, idx in groups(ms):
         counts = [3 * ns[i] + 1 for i in idx]
         P = bezier_to_bspline_lines(np.concatenate([np.swapaxes(bez[i], 0, 1) for i in idx]),
                                     [umults[i] for i in idx], counts)
@@ -179,7 +173,7 @@ def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
             half[i] = np.swapaxes(P[o:o + counts[t], :sum(umults[i]) - 4], 0, 1)
             o += counts[t]
     nets = [None] * count
-    for n, idx in _groups(ns):
+    for n, idx in groups(ns):
         counts = [half[i].shape[0] for i in idx]
         P = bezier_to_bspline_lines(np.concatenate([half[i] for i in idx]), [vmults[i] for i in idx], counts)
         o = 0
@@ -309,8 +303,8 @@ def bezier_poles(net: SurfaceNet) -> np.ndarray:
 def evaluate_net(net: SurfaceNet, u, v) -> np.ndarray:
     """Points of the surface at integer-or-not (u, v) in numpy (for reports and tests).
 
-    Only for non-rational Bezier-stitched nets (multiplicity == degree), which is
-    all this module makes.
+    Any clamped non-rational net this module makes (multiplicities 1 to 3 inside):
+    it is evaluated through its Bezier pieces (bezier_poles).
     """
     p = net.degree
     P = bezier_poles(net)

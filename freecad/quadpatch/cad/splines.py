@@ -99,6 +99,14 @@ def bezier_to_bspline(B, mults: Sequence[int], axis=0) -> np.ndarray:
 
 
 _BLOSSOM = {}
+#: The knot-pattern caches (here and netround's) start again above this many patterns.
+CACHE_PATTERNS = 200_000
+
+
+def groups(sizes):
+    """(size, indices) for every distinct value in sizes, indices in increasing order."""
+    sizes = np.asarray(sizes)
+    return [(int(s), np.flatnonzero(sizes == s)) for s in np.unique(sizes)]
 
 
 def _blossom_tables(mults_list):
@@ -109,6 +117,8 @@ def _blossom_tables(mults_list):
     they are exact however they are computed.
     """
     keys = [tuple(ms) for ms in mults_list]     # (numpy integers hash and compare as ints do)
+    if len(_BLOSSOM) > CACHE_PATTERNS:
+        _BLOSSOM.clear()
     todo = list(dict.fromkeys(k for k in keys if k not in _BLOSSOM))
     if todo:
         nk = np.array([len(m) for m in todo], dtype=np.int64)            # knots 0..k per pattern
@@ -185,12 +195,11 @@ def hermite_bezier_lines(X, d_out, d_in, cont) -> np.ndarray:
     X, d_out, d_in: (L, k+1, ...) -- L splines of k spans along axis 1;
     cont: (L, k-1).  Returns (L, 3k+1, ...).
 
-    Why the same bits: every spline sees the very operations hermite_bezier
-    applies to it alone.  Its C2 knots are packed to the front of the
-    tridiagonal system (as hermite_bezier packs them); shorter systems are
-    padded at the end with rows 4 x = 0 coupled to nothing, which the forward
-    sweep reaches only after the real rows and the backward sweep leaves them
-    with x = 0.0, so the real rows get ``d - 0.0 * 0.0 = d`` there.
+    Why a spline gets the same bits batched with others as alone (L = 1):
+    its C2 knots are packed to the front of the tridiagonal system; shorter
+    systems are padded at the end with rows 4 x = 0 coupled to nothing, which
+    the forward sweep reaches only after the real rows and the backward sweep
+    leaves with x = 0.0, so the real rows get ``d - 0.0 * 0.0 = d`` there.
     """
     X = np.asarray(X, dtype=np.float64)
     d_out = np.array(d_out, dtype=np.float64, copy=True)

@@ -24,8 +24,8 @@ from .breptext import TOL, BrepText, pole_quantum
 from .netround import coarse_quantum, round_net
 from .netround import prepare as prepare_netround
 from .edgecurves import MeshEdges, build_mesh_edges
-from .patchsurface import SurfaceNet, _groups, net_flux_volume, patch_nets
-from .splines import _blossom_tables, bezier_to_bspline_lines
+from .patchsurface import SurfaceNet, net_flux_volume, patch_nets
+from .splines import _blossom_tables, bezier_to_bspline_lines, groups
 
 
 @dataclass
@@ -134,13 +134,9 @@ def _check_cover(dec: Decomposition, T: np.ndarray):
     leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
     if len(leftover) and (leftover.min() < 0 or leftover.max() >= m):
         raise MeshError("the leftover triangles refer to a triangle that does not exist")
-    if not tris:
-        all_t = leftover
-    else:
-        all_t = np.concatenate(tris + [leftover])
+    all_t = np.concatenate(tris + [leftover])
     if len(all_t):
-        count = np.bincount(all_t, minlength=m)
-        twice = np.flatnonzero(count > 1)
+        twice = np.flatnonzero(np.bincount(all_t, minlength=m) > 1)
         if len(twice):
             raise MeshError(f"{len(twice)} triangle(s) are used twice, the first triangle {int(twice[0])} (by two "
                             "patches, or by a patch and the leftover triangles): the faces would overlap")
@@ -153,8 +149,8 @@ def _check_cover(dec: Decomposition, T: np.ndarray):
     per_tri = hit.reshape(-1, 2, 3, 4)
     ok = (hit.any(2).all(1)                                      # every triangle corner is a cell corner
           & hit.any(1).all(1)                                    # every cell corner is used
-          & (per_tri.any(2).sum(2) == 3).all(1)                  # each triangle has three of them
-          & (cell_t[:, 0] != cell_t[:, 1]))
+          & (per_tri.any(2).sum(2) == 3).all(1))                 # each triangle has three of them
+    # (the two triangles of a cell differ: no triangle is used twice, checked above)
     if not ok.all():
         bad = int(np.flatnonzero(~ok)[0])
         sizes = np.cumsum([len(t) // 2 for t in tris])
@@ -340,13 +336,10 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     face_fwd = np.ones(n_faces, bool)
     # volume of each face's triangles wound the way the face's surface is (for the mesh volume)
     face_tri_volume = np.zeros(n_faces)
-    # (all patches at once; each patch's sums are taken over its own slice, as alone)
-    whole = []
-    for f, p in enumerate(patches):
-        g = np.asarray(p.grid, dtype=np.int64)
-        tris = np.asarray(p.triangles, dtype=np.int64).ravel()
-        if len(tris) == 2 * (g.shape[0] - 1) * (g.shape[1] - 1):
-            whole.append((f, g, tris))
+    # (all patches at once; each patch's sums are taken over its own slice, as alone;
+    # _check_cover made sure every patch has its 2 m n triangles, cell by cell)
+    whole = [(f, np.asarray(p.grid, dtype=np.int64), np.asarray(p.triangles, dtype=np.int64).ravel())
+             for f, p in enumerate(patches)]
     if whole:
         cells = [(g.shape[0] - 1) * (g.shape[1] - 1) for _, g, _ in whole]
         c00 = np.concatenate([g[:-1, :-1].ravel() for _, g, _ in whole])
@@ -428,12 +421,11 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     surf_of_face = [0] * n_faces
     coarse = coarse_quantum(diag, bt.quantum)
     if coarse > 0:
-        prepare_netround([m for net in nets if net.degree == 3 and not (net.uperiodic or net.vperiodic)
-                          for m in (net.umults, net.vmults)])
+        prepare_netround([m for net in nets for m in (net.umults, net.vmults)])
     for f, net in enumerate(nets):
-        if coarse > 0:
-            nets[f] = net = round_net(net, V[np.asarray(patches[f].grid, dtype=np.int64)], bt.quantum, coarse)
-        surf_of_face[f] = bt.bspline_surface(net, rounded=coarse > 0)
+        # rounded to bt.quantum (sides, central poles) and coarse (the rest); as it is without rounding
+        nets[f] = net = round_net(net, V[np.asarray(patches[f].grid, dtype=np.int64)], bt.quantum, coarse)
+        surf_of_face[f] = bt.bspline_surface(net)
     tri_X = tri_Y = None
     if len(tri_faces):
         # plane of each leftover triangle: origin at its first corner, x along its first side
@@ -450,7 +442,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             # triangle lies on the flat degree-1 B-spline a + u (b - a) + v (c - a),
             # whose (u, v) triangle is (0,0) (1,0) (0,1) at any scale.
             for k in range(len(tri_faces)):
-                P = np.array([[a[k], c[k]], [b[k], b[k] + c[k] - a[k]]])
+                P = bt.rounded(np.array([[a[k], c[k]], [b[k], b[k] + c[k] - a[k]]]))
                 surf_of_face[n_p + k] = bt.bspline_surface(SurfaceNet(
                     degree=1, poles=P, umults=[2, 2], vmults=[2, 2], uknots=[0.0, 1.0], vknots=[0.0, 1.0],
                     uperiodic=False, vperiodic=False))
@@ -502,7 +494,7 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     converted = {}
     to_convert = np.flatnonzero(convert)
     _blossom_tables([cmult[v_off[s]:v_off[s + 1]] for s in to_convert])    # every table in one pass
-    for k, pos in _groups(np.asarray(seg_k)[to_convert]):
+    for k, pos in groups(np.asarray(seg_k)[to_convert]):
         idx = to_convert[pos].tolist()
         ms = [cmult[v_off[s]:v_off[s + 1]] for s in idx]
         P = bezier_to_bspline_lines(np.stack([BZ[b_off[s]:b_off[s + 1]] for s in idx]), ms, [1] * len(idx))
