@@ -169,3 +169,15 @@ def mesh_volume(dec):
     V, T = dec.vertices, dec.triangles
     a, b, c = V[T[:, 0]], V[T[:, 1]], V[T[:, 2]]
     return abs(float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0))
+
+
+def coarse_poles(umults, vmults):
+    """(rows, cols) bool mask of the interior poles that no vertex's central pole is (netround):
+    the ones round_net puts on the coarse grid."""
+    from freecad.quadpatch.cad.netround import _central
+    su, sv = _central(tuple(int(m) for m in umults)), _central(tuple(int(m) for m in vmults))
+    assert su is not None and sv is not None
+    free = np.zeros((sum(umults) - 4, sum(vmults) - 4), bool)
+    free[1:-1, 1:-1] = True
+    free[np.ix_(su[2], sv[2])] = False
+    return free

@@ -380,10 +380,36 @@ def read_obj(path):
     return vertices, np.ascontiguousarray(table[:, :3])
 
 
-def write_obj(path, vertices, triangles):
-    """Write a triangle mesh as OBJ (used to hand generated meshes to FreeCAD)."""
+def write_obj(path, vertices, triangles, header=""):
+    """Write a triangle mesh as OBJ (used to hand generated meshes to FreeCAD); header
+    goes first, as it is (comment lines, or odd lines for a reader to survive)."""
     vertices = np.asarray(vertices, dtype=np.float64)
     triangles = np.asarray(triangles, dtype=np.int64)
     with open(path, "w", encoding="ascii") as fh:
+        fh.write(header)
         np.savetxt(fh, vertices, fmt="v %.17g %.17g %.17g")
         np.savetxt(fh, triangles + 1, fmt="f %d %d %d")
+
+
+def stl_binary(vertices, triangles, count=None):
+    """Binary STL bytes (zero normals, a header that starts with "solid" as many real ones
+    do); ``count`` overrides the header's triangle count."""
+    import struct
+    rec = np.zeros(len(triangles), dtype=[("n", "<f4", 3), ("p", "<f4", (3, 3)), ("a", "<u2")])
+    rec["p"] = np.asarray(vertices)[np.asarray(triangles)]
+    head = b"solid but really binary".ljust(80, b" ") + struct.pack("<I", len(triangles) if count is None else count)
+    return head + rec.tobytes()
+
+
+def stl_ascii(vertices, triangles):
+    """ASCII STL bytes, coordinates written with every digit (repr)."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    facets = "".join("facet normal 0 0 0\n outer loop\n"
+                     + "".join(" vertex %r %r %r\n" % tuple(vertices[i].tolist()) for i in tri)
+                     + " endloop\nendfacet\n" for tri in triangles)
+    return ("solid t\n" + facets + "endsolid t\n").encode()
+
+
+def fandisk():
+    """tests/data/fandisk.obj (the real CAD mesh the tests share; see tests/data/README.md)."""
+    return read_obj(os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "fandisk.obj"))

@@ -101,10 +101,10 @@ def test_strip_from_sequence_refuses_bad_sequences():
 
 def test_shift_then_extend_covers_both_isolated_triangles():
     # L0 isolated (U0 missing); strip on cells 1..2 paired squarely; then the whole of cell 3
-    # is free (L3, U3).  Extending the strip directly by (L3, U3) is possible, so make it
-    # impossible: drop U3 and add nothing.  Instead use the slash parallelograms: L0 + U1, L1 + U2,
-    # frees L2, and (L2, U3) is the parallelogram across x = 3: the strip grows to 1x3 and
-    # covers everything.
+    # would be free (L3, U3) and the strip could simply be extended by it, so L3 is dropped:
+    # U3 is left alone.  The slash parallelograms reach it instead: L0 + U1, L1 + U2 frees L2,
+    # and (L2, U3) is the parallelogram across x = 3: the strip grows to 1x3 and covers
+    # everything.
     V, T, U, L = slash_row(4, drop_first_upper=True)
     # drop L3 so that the square cell 3 cannot simply be appended
     keep = [i for i in range(len(T)) if i != L[3]]
@@ -175,10 +175,9 @@ def test_merge_joins_strips_end_to_end():
 
 def test_augmenting_paths_on_fandisks_greedy_patches_cover_more_without_a_new_patch():
     """A real mesh where a path shifts a strip: two more triangles covered, no patch added."""
-    import os
     from freecad.quadpatch.core.direct import grow_all
     from freecad.quadpatch.core.model import Params
-    v0, t0 = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
+    v0, t0 = meshgen.fandisk()
     v, t = check_input(v0, t0)
     topo = build_topology(v, t)
     p = Params()

@@ -12,6 +12,7 @@ except ImportError:  # pragma: no cover - FreeCAD missing
     pytest.skip("FreeCAD is not available", allow_module_level=True)
 
 from freecad.quadpatch.cad import build_shape  # noqa: E402
+from freecad.quadpatch.cad.build import VOLUME_TOLERANCE  # noqa: E402
 
 
 def _max_vertex_distance(res, dec):
@@ -170,7 +171,7 @@ def test_coarse_closed_mesh_keeps_its_volume_by_shorter_handles():
     free = build_shape(dec, fit_volume=False, check=False)
     assert free.report["volume_error"] > 0.02 and free.report["handle_scale"] == 1.0
     fitted = build_shape(dec)
-    assert fitted.report["volume_error"] <= 0.005
+    assert fitted.report["volume_error"] <= VOLUME_TOLERANCE
     assert 0.0 < fitted.report["handle_scale"] < 1.0
     assert fitted.report["valid"] and fitted.report["closed"]
     assert fitted.report["max_vertex_distance"] <= 1e-9 * fitted.report["bbox_diagonal"]
@@ -186,7 +187,6 @@ def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
     dec = H.cube(k=6, sphere=True, split=True)
     res = build_shape(dec)
     r = res.report
-    from freecad.quadpatch.cad.netround import _central
     q, qc = r["pole_quantum"], r["coarse_pole_quantum"]
     assert q > 0 and qc >= 100 * q and qc <= 1e-6 * r["bbox_diagonal"]
     assert r["valid"] and r["closed"]
@@ -200,11 +200,7 @@ def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
         P = np.array([[(p.x, p.y, p.z) for p in row] for row in s.getPoles()])
         assert np.all(np.abs(P / q - np.round(P / q)) < 1e-3)
         # the interior poles no vertex rests on alone are on the coarse grid (netround)
-        su = _central(tuple(s.getUMultiplicities()))
-        sv = _central(tuple(s.getVMultiplicities()))
-        free = np.zeros(P.shape[:2], bool)
-        free[1:-1, 1:-1] = True
-        free[np.ix_(su[2], sv[2])] = False
+        free = H.coarse_poles(s.getUMultiplicities(), s.getVMultiplicities())
         assert free.any() and np.all(np.abs(P[free] / qc - np.round(P[free] / qc)) < 1e-3)
         checked += 1
     assert checked == r["patches"]
@@ -214,10 +210,9 @@ def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
                          ids=["1e-9", "1e-6", "1e6", "1e9", "far-from-origin"])
 def test_the_same_part_is_a_valid_solid_at_any_scale(scale, offset):
     """Issue 6: tolerances follow the mesh's size (fandisk: patches, T-junctions and leftover triangles)."""
-    import os
     import meshgen
     from freecad.quadpatch.core import decompose
-    v, t = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
+    v, t = meshgen.fandisk()
     ref = decompose(v, t)
     dec = decompose(v * scale + offset, t)
     assert [p.grid.tolist() for p in dec.patches] == [p.grid.tolist() for p in ref.patches]

@@ -58,11 +58,7 @@ def test_round_net_keeps_sides_and_vertices_and_moves_the_surface_by_a_few_coars
             assert np.array_equal(Q[side], np.round(P[side] / fine) * fine)
         assert np.all(np.abs(Q / fine - np.round(Q / fine)) < 1e-3)
         # every interior pole that is not some interior vertex's central pole is on the coarse grid
-        su, sv = NR._central(tuple(net.umults)), NR._central(tuple(net.vmults))
-        assert su is not None and sv is not None
-        free = np.zeros(P.shape[:2], bool)
-        free[1:-1, 1:-1] = True
-        free[np.ix_(su[2], sv[2])] = False
+        free = H.coarse_poles(net.umults, net.vmults)
         assert np.all(np.abs(Q[free] / coarse - np.round(Q[free] / coarse)) < 1e-6)
         coarse_poles += int(free.sum())
         # still through every grid vertex, to the fine rounding's 0.87 q
@@ -85,21 +81,34 @@ def test_nets_it_cannot_pin_down_are_rounded_fine_throughout():
 
 
 def test_banded_and_dense_solves_agree_and_big_patches_take_the_banded_one(monkeypatch):
-    dec = H.sheet(m=6, n=80, blocks=((0, 6, 0, 80),), height=lambda x, y: 0.5 * np.sin(0.3 * x) * np.cos(0.5 * y))
-    (g, net, V), = list(_patch_nets(dec))
-    assert len(net.vmults) - 1 > NR.DENSE_KNOTS >= len(net.umults) - 1
-    NR._SYSTEMS.clear()
-    mixed = NR.round_net(net, V[g], 1e-10, 1e-6)
+    def height(x, y):
+        return 0.5 * np.sin(0.3 * x) * np.cos(0.5 * y)
+
+    (g, net, V), = list(_patch_nets(H.sheet(m=6, n=9, blocks=((0, 6, 0, 9),), height=height)))
+    u, v = tuple(net.umults), tuple(net.vmults)
+    fine_only = np.round(net.poles / 1e-10) * 1e-10
+
+    def solved(dense):
+        NR._SYSTEMS.clear()
+        assert (NR._central(u)[4] is not None, NR._central(v)[4] is not None) == (dense, dense)
+        return NR.round_net(net, V[g], 1e-10, 1e-6)
+
+    with_dense = solved(True)
+    default = NR.DENSE_KNOTS
     monkeypatch.setattr(NR, "DENSE_KNOTS", 0)
+    banded = solved(False)
+    monkeypatch.setattr(NR, "DENSE_KNOTS", default)
     NR._SYSTEMS.clear()
-    banded = NR.round_net(net, V[g], 1e-10, 1e-6)
-    NR._SYSTEMS.clear()
-    assert np.abs(mixed.poles - banded.poles).max() <= 1e-10 * 1.01
-    assert not np.array_equal(mixed.poles, np.round(net.poles / 1e-10) * 1e-10)  # coarse rounding did apply
+    assert np.abs(with_dense.poles - banded.poles).max() <= 1e-10 * 1.01
+    assert not np.array_equal(with_dense.poles, fine_only)      # coarse rounding did apply
     m, n = g.shape[0] - 1, g.shape[1] - 1
     uu, vv = np.meshgrid(np.arange(m + 1.0), np.arange(n + 1.0), indexing="ij")
-    for r in (mixed, banded):
+    for r in (with_dense, banded):
         assert np.abs(evaluate_net(r, uu, vv) - V[g]).max() <= 0.87e-10 + 1e-13
+    # above DENSE_KNOTS knots a sequence has no dense form: a big patch is solved banded
+    (_, big, _), = list(_patch_nets(H.sheet(m=6, n=80, blocks=((0, 6, 0, 80),), height=height)))
+    assert len(big.vmults) - 1 > NR.DENSE_KNOTS and NR._central(tuple(big.vmults))[4] is None
+    NR._SYSTEMS.clear()
 
 
 def test_knot_sequences_that_are_not_clamped_cubic_have_no_central_system():

@@ -2,7 +2,6 @@
 import json
 import os
 import shutil
-import struct
 import subprocess
 import sys
 
@@ -76,23 +75,9 @@ def test_reports_are_byte_identical_across_runs(tmp_path, torus_obj):
     assert set(stats["seconds"]) >= {"topology", "quality"} and stats["seconds_total"] > 0
 
 
-def _binary_stl(vertices, triangles, count=None):
-    """Binary STL bytes (zero normals); ``count`` overrides the header's triangle count."""
-    rec = np.zeros(len(triangles), dtype=[("n", "<f4", 3), ("p", "<f4", (3, 3)), ("a", "<u2")])
-    rec["p"] = np.asarray(vertices)[np.asarray(triangles)]
-    head = b"solid but really binary".ljust(80, b" ") + struct.pack("<I", len(triangles) if count is None else count)
-    return head + rec.tobytes()
-
-
-def _ascii_stl(vertices, triangles):
-    facets = "".join("facet normal 0 0 0\n outer loop\n" + "".join(" vertex %r %r %r\n" % tuple(vertices[i].tolist()) for i in tri)
-                     + " endloop\nendfacet\n" for tri in triangles)
-    return ("solid t\n" + facets + "endsolid t\n").encode()
-
-
 V, T = meshgen.torus(8, 10, seed=4)
-GOOD_BIN = _binary_stl(V, T)
-GOOD_ASCII = _ascii_stl(V, T)
+GOOD_BIN = meshgen.stl_binary(V, T)
+GOOD_ASCII = meshgen.stl_ascii(V, T)
 PLY_HEAD = (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
             b"element face 1\nproperty list uchar int vertex_indices\nend_header\n")
 HOSTILE = {
@@ -102,7 +87,7 @@ HOSTILE = {
     "noise.stl": (bytes(range(256)) * 8, "not a complete binary STL"),
     "truncated-binary.stl": (GOOD_BIN[: len(GOOD_BIN) // 2], "not a complete binary STL"),
     "header-only.stl": (GOOD_BIN[:84], "not a complete binary STL"),
-    "lying-count.stl": (_binary_stl(V, T, count=10**9), "announces 1000000000 triangles"),
+    "lying-count.stl": (meshgen.stl_binary(V, T, count=10**9), "announces 1000000000 triangles"),
     "truncated-ascii.stl": (GOOD_ASCII[: len(GOOD_ASCII) // 2], "truncated"),
     "unfinished-ascii.stl": (b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n", "truncated"),
     "truncated.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1", "no triangles could be read"),
@@ -256,7 +241,7 @@ def test_five_million_triangles_decompose_or_are_refused_up_front(tmp_path):
     Takes about two minutes and up to ~6 GB where the machine has room (24 GiB here)."""
     v, t = meshgen.big_grid(5_000_000)
     path = tmp_path / "five-million.stl"
-    path.write_bytes(_binary_stl(v, t))
+    path.write_bytes(meshgen.stl_binary(v, t))
     del v, t
     before = path.stat().st_mtime_ns, path.stat().st_size
     env = dict(os.environ)
@@ -312,3 +297,13 @@ def test_hostile_data_files(tmp_path, name):
         assert r["valid"] is True and r["faces"] >= 1 and expected(r), r
         assert step.stat().st_size > 0
     assert open(src, "rb").read() == before, "the input file was modified"
+
+
+def test_convert_warns_on_stderr_about_a_part_too_small_for_step(tmp_path):
+    v, t = meshgen.torus(8, 10, seed=4)
+    tiny = tmp_path / "tiny.obj"
+    meshgen.write_obj(str(tiny), v * 1e-7, t)
+    res = run("convert", str(tiny), "-o", str(tmp_path / "tiny.step"))
+    assert res.returncode == 0, res.stderr
+    assert "quadpatch: warning:" in res.stderr and "scale the mesh up" in res.stderr
+    assert os.path.getsize(tmp_path / "tiny.step") > 0

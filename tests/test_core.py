@@ -1,6 +1,5 @@
 """The core engine (numpy only): the paper's method and the guarantees around it."""
 import math
-import os
 
 import numpy as np
 import pytest
@@ -266,7 +265,7 @@ def test_property_random_soup(n, seed, method):
 
 
 def test_fandisk_real_mesh():
-    v, t = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
+    v, t = meshgen.fandisk()
     paper = decompose(v, t, method="paper")
     fewest_faces = decompose(v, t, leftover_price=1.0)
     default = decompose(v, t)
@@ -296,7 +295,7 @@ def test_mesh_too_large_for_memory_is_refused_up_front(monkeypatch):
 
 @pytest.mark.parametrize("method", METHODS)
 def test_min_patch_quads_dissolves_small_patches(method):
-    v, t = meshgen.read_obj(os.path.join(os.path.dirname(__file__), "data", "fandisk.obj"))
+    v, t = meshgen.fandisk()
     allp = decompose(v, t, method=method)
     big = decompose(v, t, method=method, min_patch_quads=4)
     check_decomposition(v, t, big)

@@ -1,23 +1,13 @@
 """Mesh files -> arrays: FreeCAD decides the topology, text files keep their double-precision digits."""
-import struct
-
 import numpy as np
 import pytest
 
+import meshgen
 from freecad.quadpatch.meshio import read_mesh
 
 # 0.1, 0.7, 1/3 ... are not float32 numbers: FreeCAD's float32 points would move them by ~1e-9
 CORNERS = np.array([[0.1, 0.2, 0.3], [1.1, 0.2, 0.3], [1.1, 1.7, 0.3], [0.1, 1.7, 0.9], [0.6, 0.95, 1 / 3]])
 FACES = [(0, 1, 4), (1, 2, 4), (2, 3, 4), (3, 0, 4)]
-
-
-def _write_obj(path, pts, faces, extra=""):
-    with open(path, "w") as fh:
-        fh.write("# test\n" + extra)
-        for p in pts:
-            fh.write("v %r %r %r\n" % tuple(float(x) for x in p))
-        for f in faces:
-            fh.write("f %d %d %d\n" % tuple(i + 1 for i in f))
 
 
 def _by_triangles(V, T):
@@ -28,7 +18,7 @@ def _by_triangles(V, T):
 
 def test_obj_vertices_keep_the_file_digits_not_float32(tmp_path):
     path = tmp_path / "pyramid.obj"
-    _write_obj(path, CORNERS, FACES)
+    meshgen.write_obj(path, CORNERS, FACES)
     V, T = read_mesh(path)
     assert len(T) == 4
     assert _by_triangles(V, T) == _by_triangles(CORNERS, FACES)  # exact, not within float32's 6e-8
@@ -41,7 +31,7 @@ def test_unused_and_repeated_obj_vertices_still_map_to_their_digits(tmp_path):
     faces = [(a + 1, b + 1, c + 1) for a, b, c in FACES]
     faces[0] = (6, 2, 5)
     path = tmp_path / "messy.obj"
-    _write_obj(path, pts, faces)
+    meshgen.write_obj(path, pts, faces)
     V, T = read_mesh(path)
     assert _by_triangles(V, T) == _by_triangles(CORNERS, FACES)
 
@@ -51,7 +41,7 @@ def test_two_file_values_on_one_float32_keep_freecads_point(tmp_path):
     close = np.nextafter(0.1, 1.0)
     pts = np.vstack([CORNERS, [[close, 0.2, 0.3]]])
     path = tmp_path / "clash.obj"
-    _write_obj(path, pts, FACES + [(5, 1, 2)])
+    meshgen.write_obj(path, pts, FACES + [(5, 1, 2)])
     V, T = read_mesh(path)
     at = np.abs(V - [0.1, 0.2, 0.3]).max(axis=1) < 1e-6
     assert at.any()
@@ -61,22 +51,12 @@ def test_two_file_values_on_one_float32_keep_freecads_point(tmp_path):
 
 def test_ascii_stl_keeps_its_digits_and_binary_stl_its_float32(tmp_path):
     ascii_path = tmp_path / "p.stl"
-    with open(ascii_path, "w") as fh:
-        fh.write("solid p\n")
-        for f in FACES:
-            fh.write(" facet normal 0 0 0\n  outer loop\n")
-            for i in f:
-                fh.write("   vertex %r %r %r\n" % tuple(float(x) for x in CORNERS[i]))
-            fh.write("  endloop\n endfacet\n")
-        fh.write("endsolid p\n")
+    ascii_path.write_bytes(meshgen.stl_ascii(CORNERS, FACES))
     V, T = read_mesh(ascii_path)
     assert _by_triangles(V, T) == _by_triangles(CORNERS, FACES)
 
-    bin_path = tmp_path / "b.stl"
-    with open(bin_path, "wb") as fh:
-        fh.write(b"\0" * 80 + struct.pack("<I", len(FACES)))
-        for f in FACES:
-            fh.write(struct.pack("<12fH", 0, 0, 0, *CORNERS[list(f)].ravel(), 0))
+    bin_path = tmp_path / "b.stl"          # its header starts with "solid": still binary
+    bin_path.write_bytes(meshgen.stl_binary(CORNERS, FACES))
     Vb, Tb = read_mesh(bin_path)
     c32 = CORNERS.astype(np.float32).astype(np.float64)
     assert _by_triangles(Vb, Tb) == _by_triangles(c32, FACES)
@@ -85,7 +65,7 @@ def test_ascii_stl_keeps_its_digits_and_binary_stl_its_float32(tmp_path):
 @pytest.mark.parametrize("junk", ["v 1 2\n", "v nan 0 0\n", "v a b c\n"])
 def test_odd_vertex_lines_never_break_reading(tmp_path, junk):
     path = tmp_path / "odd.obj"
-    _write_obj(path, CORNERS, FACES, extra=junk)
+    meshgen.write_obj(path, CORNERS, FACES, header=junk)
     try:
         V, T = read_mesh(path)
     except Exception as exc:  # FreeCAD may refuse the file: then with our one-line error

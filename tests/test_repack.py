@@ -6,7 +6,6 @@ greedy result it must never make worse.
 """
 import itertools
 import math
-import os
 
 import numpy as np
 import pytest
@@ -24,7 +23,6 @@ from freecad.quadpatch.core.topology import build_topology, check_input
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 Q_MAX, PHI_MIN = math.pi / 2, 5 * math.pi / 6
-FANDISK = os.path.join(os.path.dirname(__file__), "data", "fandisk.obj")
 
 
 def decompose_next(v, t, price=repack.LEFTOVER_PRICE, adaptive=True, zone_quads=repack.ZONE_PATCH_QUADS,
@@ -159,7 +157,7 @@ def test_greedy_stage_is_direct_py():
 
 
 def test_fandisk():
-    v, t = meshgen.read_obj(FANDISK)
+    v, t = meshgen.fandisk()
     topo = build_topology(*check_input(v, t))
     base = direct.direct_patches(topo, candidate_quads(topo, Q_MAX, PHI_MIN))
     base_faces = len(base) + len(t) - sum(len(p.triangles) for p in base)
@@ -213,7 +211,7 @@ def test_crease_line_stays_a_boundary():
 
 def test_fandisk_creases_are_features():
     # fandisk's folds are one long crease network: nothing is relaxed.
-    v, t = meshgen.read_obj(FANDISK)
+    v, t = meshgen.fandisk()
     topo = build_topology(*check_input(v, t))
     strict = candidate_quads(topo, Q_MAX, PHI_MIN)
     loose = candidate_quads(topo, Q_MAX, PHI_MIN, PHI_FLOOR)
