@@ -171,7 +171,16 @@ def core_table(results, method):
     return table
 
 
-def comparison_table(results):
+def time_ratio(name, pair, interleaved):
+    """improved / paper seconds: from the interleaved timing where there is one."""
+    both = interleaved.get(name)
+    if both:
+        return both["seconds"]["improved"] / max(both["seconds"]["paper"], 1e-9)
+    return pair["improved"]["seconds"] / max(pair["paper"]["seconds"], 1e-9)
+
+
+def comparison_table(results, interleaved=None):
+    interleaved = interleaved or {}
     by = {}
     for r in results:
         if "method" in r:
@@ -180,7 +189,7 @@ def comparison_table(results):
                   ["mesh", "triangles",
                    "paper patches", "paper ≥2q", "paper cov.", "paper leftover", "paper faces", "paper s",
                    "impr. patches", "impr. ≥2q", "impr. cov.", "impr. leftover", "impr. faces", "impr. s",
-                   "faces impr./paper", "time impr./paper"])
+                   "faces impr./paper", "time impr./paper" + (" (by turns)" if interleaved else "")])
     for name, pair in by.items():
         p, i = pair.get("paper", {}), pair.get("improved", {})
         cells = [name, p.get("triangles", i.get("triangles"))]
@@ -192,7 +201,7 @@ def comparison_table(results):
                           seconds(r["seconds"])]
         ok = p and i and "error" not in p and "error" not in i
         cells += [ratio(i["cad_faces"], p["cad_faces"], 2) if ok else "–",
-                  ratio(i["seconds"], p["seconds"], 2) if ok else "–"]
+                  f"{time_ratio(name, pair, interleaved):.2f}×" if ok else "–"]
         table.add(*cells)
     return table
 
@@ -256,7 +265,8 @@ def find(results, name_part, method=None, triangles=None):
     return None
 
 
-def targets_table(results, cad, route):
+def targets_table(results, cad, route, interleaved=None):
+    interleaved = interleaved or {}
     table = Table("Targets (issues 2, 3, 5), measured in this run", ["issue", "target", "measured", "result"])
 
     def check(issue, target, measured, passed):
@@ -301,9 +311,10 @@ def targets_table(results, cad, route):
                  or p["improved"]["coverage"] < p["paper"]["coverage"]]
         check("5", "no mesh with more CAD faces or lower coverage than the paper method",
               ", ".join(worse) or "none worse", not worse)
-        slow = max(pairs.items(), key=lambda kv: kv[1]["improved"]["seconds"] / max(kv[1]["paper"]["seconds"], 1e-9))
-        factor = slow[1]["improved"]["seconds"] / max(slow[1]["paper"]["seconds"], 1e-9)
-        check("5", "improved at most 2× the paper method's time", f"worst {factor:.2f}× ({slow[0]})", factor <= 2)
+        slow = max(pairs.items(), key=lambda kv: time_ratio(kv[0], kv[1], interleaved))
+        factor = time_ratio(slow[0], slow[1], interleaved)
+        how = ", timed by turns" if slow[0] in interleaved else ""
+        check("5", "improved at most 2× the paper method's time", f"worst {factor:.2f}× ({slow[0]}{how})", factor <= 2)
 
     for name, q in cad.items():
         if "bunny" not in name.lower() or "error" in q:
@@ -346,7 +357,7 @@ def main(argv=None):
         got_methods = {r["method"] for r in saved["core"] if "method" in r}
         args.method = "both" if len(got_methods) == 2 else (got_methods.pop() if got_methods else "paper")
         print_tables(args, saved["header"] + f" (tables re-printed from {os.path.basename(args.tables_from)})",
-                     saved["core"], saved["cad"], saved["freecad_route"])
+                     saved["core"], saved["cad"], saved["freecad_route"], saved.get("interleaved", {}))
         return 0
     sources = mesh_sources(args)
     if not sources:
@@ -364,6 +375,14 @@ def main(argv=None):
             results.append(r)
             if "triangles" in r:
                 triangles_of[name] = r["triangles"]
+    # The time ratio of the two methods, from both timed by turns in one worker.
+    interleaved = {}
+    if args.method == "both":
+        for name, source in sources:
+            if source["kind"] != "big":
+                interleaved[name] = run_job({"kind": "pair", "name": name, "source": source,
+                                             "decompose": args.decompose, "repeat": max(args.repeat, 3)},
+                                            args.timeout)
     cad, route = {}, {}
     if args.cad:
         for name, source in sources:
@@ -381,18 +400,20 @@ def main(argv=None):
               + (f", best of {args.repeat}" if args.repeat > 1 else ""))
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"header": header, "core": results, "cad": cad, "freecad_route": route}, fh, indent=1)
-    print_tables(args, header, results, cad, route)
+            json.dump({"header": header, "core": results, "cad": cad, "freecad_route": route,
+                       "interleaved": interleaved}, fh, indent=1)
+    print_tables(args, header, results, cad, route, interleaved)
     return 0
 
 
-def print_tables(args, header, results, cad, route):
+def print_tables(args, header, results, cad, route, interleaved=None):
+    interleaved = {n: r for n, r in (interleaved or {}).items() if "error" not in r}
     tables = [core_table(results, m) for m in methods(args)]
     if args.method == "both":
-        tables.append(comparison_table(results))
+        tables.append(comparison_table(results, interleaved))
     if cad:
         tables.append(cad_table(cad, route))
-    tables.append(targets_table(results, cad, route))
+    tables.append(targets_table(results, cad, route, interleaved))
     print(header)
     print()
     for t in tables:

@@ -303,7 +303,28 @@ def cad_fields(report):
     return row
 
 
-JOBS = {"core": run_core, "freecad": run_freecad_route, "cad": run_cad}
+def run_pair(job, row):
+    """Both methods timed by turns in one process, best of job["repeat"] each:
+    a load that comes and goes then slows both alike, which two separate
+    workers, minutes apart, do not share (their ratio swung 1.3x-2.3x on the
+    cow on one busy afternoon)."""
+    v, t = load_mesh(job["source"])
+    row["triangles"] = len(t)
+    decompose = resolve_decompose(job.get("decompose"))
+    methods = ("paper", "improved")
+    best = dict.fromkeys(methods, float("inf"))
+    for m in methods:              # warm-up: first-call costs (imports, caches) count for neither
+        decompose(v, t, method=m)
+    for _ in range(max(1, job.get("repeat", 1))):
+        for m in methods:
+            t0 = time.perf_counter()
+            decompose(v, t, method=m)
+            best[m] = min(best[m], time.perf_counter() - t0)
+    row.update(seconds=best, repeat=max(1, job.get("repeat", 1)))
+    return row
+
+
+JOBS = {"core": run_core, "pair": run_pair, "freecad": run_freecad_route, "cad": run_cad}
 
 
 def main(job_path, result_path):
