@@ -311,6 +311,13 @@ def targets_table(results, cad, route, interleaved=None):
                  or p["improved"]["coverage"] < p["paper"]["coverage"]]
         check("5", "no mesh with more CAD faces or lower coverage than the paper method",
               ", ".join(worse) or "none worse", not worse)
+        # The same with the paper method's coverage counted as the paper counts it (without its 1x1
+        # patches), the reading issue 5's own "2,250 patches of ≥ 2 quads at 93 %" uses: for the owner to compare.
+        if all("coverage_ge2" in p["paper"] for p in pairs.values()):
+            worse = [n for n, p in pairs.items() if p["improved"]["cad_faces"] > p["paper"]["cad_faces"]
+                     or p["improved"]["coverage"] < p["paper"]["coverage_ge2"]]
+            check("5", "the same, the paper method's coverage counted without its 1×1 patches (as the paper counts)",
+                  ", ".join(worse) or "none worse", not worse)
         slow = max(pairs.items(), key=lambda kv: time_ratio(kv[0], kv[1], interleaved))
         factor = time_ratio(slow[0], slow[1], interleaved)
         how = ", timed by turns" if slow[0] in interleaved else ""

@@ -174,6 +174,8 @@ def summarise(dec, vertices, triangles):
         "patches_1x1": sum(1 for q in quads if q == 1),
         "periodic_patches": sum(1 for p in dec.patches if any(p.periodic)),
         "coverage": covered / m if m else 0.0,
+        # as the paper counts (its conclusion: single-quad patches are not part of the decomposition)
+        "coverage_ge2": (covered - 2 * sum(1 for q in quads if q == 1)) / m if m else 0.0,
         "leftover": len(leftover),
         "degenerate": len(degenerate),
         "cad_faces": len(quads) + sum(1 for k in leftover if k not in degenerate),
