@@ -224,6 +224,7 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert t["shown"]["PhiFloor"]["value"] == 120.0
     assert t["applied"]["faces"] == d["patches"] and t["applied"]["qmax"] == 60.0
     assert f"{d['patches']} patches" in t["applied"]["text"], "Apply shows the new numbers"
+    assert t["applied"]["wraps"], "the numbers wrap in the narrow combo view instead of being cut off"
     assert t["cancelled"] == {"params_restored": True, "faces": d["faces"], "dialog_closed": True}
     assert t["accepted"] == {"degree": 1, "status": "OK", "dialog_closed": True}
     assert t["undo_after_ok"] == ["Edit QuadPatch parameters"]

@@ -147,7 +147,8 @@ def full_session():
     panel.widgets["KeepTriangles"].setChecked(False)
     panel.widgets["Qmax"].setValue(60.0)
     press("Apply")
-    applied = {"faces": obj.Faces, "qmax": obj.Qmax.Value, "text": panel.results.text()}
+    applied = {"faces": obj.Faces, "qmax": obj.Qmax.Value, "text": panel.results.text(),
+               "wraps": panel.results.wordWrap()}
     press("Cancel")
     FreeCADGui.updateGui()
     cancelled = {"params_restored": feature.parameters(obj) == before, "faces": obj.Faces,

@@ -49,6 +49,7 @@ class QuadPatchTaskPanel:
             self.widgets[name] = widget
             layout.addRow(tr("QuadPatch", name), widget)
         self.results = QtGui.QLabel()
+        self.results.setWordWrap(True)     # the combo view is narrow: the numbers must not be cut off
         self.results.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
         layout.addRow(self.results)
         self.show_parameters(self.saved)
@@ -96,7 +97,7 @@ class QuadPatchTaskPanel:
         if o.Status != "OK":
             text = tr("QuadPatch", "Error: {}").format(o.Status) if o.Status else ""
         else:
-            text = tr("QuadPatch", "{} patches, {} quads, {:.1f}% of the triangles covered, {} left over\n"
+            text = tr("QuadPatch", "{} patches, {} quads, {:.2f} % of the triangles covered, {} left over\n"
                                    "{} faces, closed: {}, valid: {}, max gap {:.3g} mm").format(
                 o.Patches, o.Quads, o.Coverage, o.LeftoverTriangles, o.Faces,
                 tr("QuadPatch", "yes") if o.Closed else tr("QuadPatch", "no"),
