@@ -280,6 +280,37 @@ def test_fandisk_real_mesh():
     assert default.stats["cad_faces"] < paper.stats["cad_faces"] / 2
 
 
+def _rewound(t, seed):
+    """t with about half the triangles flipped and every corner order rotated at random."""
+    rng = np.random.default_rng(seed)
+    w = np.array(t, dtype=np.int64)
+    flip = rng.random(len(w)) < 0.5
+    w[flip] = w[flip][:, ::-1]
+    turn = rng.integers(0, 3, len(w))
+    return np.take_along_axis(w, (np.arange(3)[None, :] + turn[:, None]) % 3, axis=1)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("mesh", ["fandisk", "wave"])
+def test_winding_does_not_change_the_result(mesh, method):
+    # STL exporters disagree about winding and do not always keep it consistent;
+    # before corner order was made canonical, fandisk wound the other way got
+    # 508 paper-method patches instead of 592.
+    if mesh == "fandisk":
+        v, t = meshgen.fandisk()
+    else:
+        v, t = meshgen.curved_grid(12, 15, kind="wave", bend=1.0, seed=4)
+    t = np.asarray(t)
+    w = _rewound(t, seed=5)
+    a, b = decompose(v, t, method=method), decompose(v, w, method=method)
+    check_decomposition(v, w, b)
+    assert [p.grid.tolist() for p in a.patches] == [p.grid.tolist() for p in b.patches]
+    assert [p.triangles.tolist() for p in a.patches] == [p.triangles.tolist() for p in b.patches]
+    assert np.array_equal(a.leftover_triangles, b.leftover_triangles)
+    # The report still gives every triangle in its own file's corner order.
+    assert np.array_equal(a.triangles, t) and np.array_equal(b.triangles, w)
+
+
 def test_mesh_too_large_for_memory_is_refused_up_front(monkeypatch):
     from freecad.quadpatch.core import pipeline
     v, t = meshgen.grid(10, 10)

@@ -206,6 +206,6 @@ def _result(v, t, p, topo, cand, patches, extra, seconds):
     # Triangles as used: each corner is the representative input vertex of its
     # position, so that patch grids and triangles speak of the same vertices
     # even where the input has duplicate points (seams of OBJ/STL files).
-    used = topo.rep[topo.tri]
+    used = topo.rep[topo.given]
     return Decomposition(vertices=v, triangles=used, params=p, patches=patches,
                          leftover_triangles=leftover, degenerate_triangles=degenerate, stats=stats)

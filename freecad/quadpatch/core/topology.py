@@ -21,7 +21,9 @@ class Topology:
     """Welded, cleaned view of the input used by every later stage.
 
     tri:        (M, 3) welded vertex ids per input triangle (all triangles kept,
-                so input triangle indices stay valid everywhere).
+                so input triangle indices stay valid everywhere), each row in
+                increasing order: a winding of our own, see build_topology.
+    given:      (M, 3) the same ids in the input's own corner order (for output).
     valid:      (M,) bool, False for degenerate triangles.
     points:     (W, 3) welded positions, normalised to the unit box so that
                 angles (and their ties) do not depend on the mesh's scale.
@@ -32,6 +34,7 @@ class Topology:
     """
 
     tri: np.ndarray
+    given: np.ndarray
     valid: np.ndarray
     points: np.ndarray
     rep: np.ndarray
@@ -102,7 +105,15 @@ def weld(v):
 
 def build_topology(v, t) -> Topology:
     inverse, rep = weld(v)
-    tri = inverse[t]
+    given = inverse[t]
+    # Corners in increasing order, whatever order the file gave them in: the
+    # input's winding then cannot change the result.  It used to (ties between
+    # equal quads were broken by corner order): fandisk wound the other way got
+    # 508 patches instead of 592 from the paper method, and STL exporters do
+    # not agree on winding, or keep it consistent.  Nothing here needs
+    # consistent winding: dihedral angles do not depend on it, and the quad
+    # corners, labelling and rows read orientation one triangle at a time.
+    tri = np.sort(given, axis=1)
     pts = v[rep]
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     diag = float(np.linalg.norm(hi - lo))
@@ -122,7 +133,7 @@ def build_topology(v, t) -> Topology:
     valid &= area2 > DEGENERATE_RELATIVE_AREA * longest2
 
     nbr, edge_tri, edge_local = _adjacency(tri, valid, len(points))
-    return Topology(tri=tri, valid=valid, points=points, rep=rep, nbr=nbr,
+    return Topology(tri=tri, given=given, valid=valid, points=points, rep=rep, nbr=nbr,
                     edge_tri=edge_tri, edge_local=edge_local)
 
 
