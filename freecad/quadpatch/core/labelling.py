@@ -304,3 +304,18 @@ def label_areas(sides: QuadSides, area_quads: List[List[int]], periodic: bool, n
     for quads in area_quads:
         polys.extend(builder.label_area(quads, placed, periodic))
     return polys
+
+
+def area_polygons(topo, cand, areas, periodic: bool):
+    """(quad triangles, rectilinear polygons) of grown areas (see areas.py):
+    each area labelled from its best quad (quad ids follow growth order)."""
+    quad_rank = areas.quads
+    quad_t = cand.t[quad_rank]
+    quad_area = np.repeat(np.arange(len(areas.area_start) - 1), np.diff(areas.area_start))
+    sides = quad_sides(topo.tri, topo.nbr, quad_t, cand.k[quad_rank], cand.corners[quad_rank], quad_area)
+    area_quads = []
+    for i in range(len(areas.area_start) - 1):
+        lo, hi = int(areas.area_start[i]), int(areas.area_start[i + 1])
+        ids = np.arange(lo, hi)
+        area_quads.append(ids[np.argsort(quad_rank[lo:hi], kind="stable")].tolist())
+    return quad_t, label_areas(sides, area_quads, periodic, len(topo.points))

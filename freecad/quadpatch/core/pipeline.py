@@ -10,8 +10,10 @@ import numpy as np
 
 from . import dissect
 from .areas import grow_areas
-from .repack import improved_patches
-from .labelling import label_areas, quad_sides
+from .direct import to_patches
+from .floor import meet_paper_coverage
+from .repack import improved_growing
+from .labelling import area_polygons
 from .model import Decomposition, MeshError, Params
 from .patches import polygon_patches
 from .quality import candidate_quads
@@ -119,9 +121,10 @@ def _decompose(vertices, triangles, params, progress, overrides):
     lap("quality", 0.25)
 
     if improved:
-        patches = improved_patches(topo, cand, price=p.leftover_price)
+        g, grown = improved_growing(topo, cand, price=p.leftover_price)
+        grown, extra = meet_paper_coverage(g, topo, cand, grown, p)
+        patches = to_patches(grown, topo.rep)
         lap("patches", 1.0)
-        extra = {}
     else:
         patches, extra = _paper_patches(topo, cand, p, lap)
     if p.min_patch_quads > 1:
@@ -132,21 +135,9 @@ def _decompose(vertices, triangles, params, progress, overrides):
 def _paper_patches(topo, cand, p, lap):
     """The paper's pipeline: areas -> rectilinear polygons -> greedy rectangles."""
     areas = grow_areas(cand, topo.nbr)
-    quad_rank = areas.quads
-    quad_t = cand.t[quad_rank]
-    corners = cand.corners[quad_rank]
-    nquads = len(quad_rank)
-    quad_area = np.repeat(np.arange(len(areas.area_start) - 1), np.diff(areas.area_start))
+    nquads = len(areas.quads)
     lap("areas", 0.5)
-
-    sides = quad_sides(topo.tri, topo.nbr, quad_t, cand.k[quad_rank], corners, quad_area)
-    area_quads = []
-    for i in range(len(areas.area_start) - 1):
-        lo, hi = int(areas.area_start[i]), int(areas.area_start[i + 1])
-        # Best quad first: rank order within the area (quad ids follow growth order).
-        ids = np.arange(lo, hi)
-        area_quads.append(ids[np.argsort(quad_rank[lo:hi], kind="stable")].tolist())
-    polys = label_areas(sides, area_quads, p.periodic, len(topo.points))
+    quad_t, polys = area_polygons(topo, cand, areas, p.periodic)
     lap("labelling", 0.75)
 
     cut = dissect.greedy_rectangles

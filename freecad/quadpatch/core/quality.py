@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -39,6 +40,17 @@ class Candidates:
     k: np.ndarray       # (C, 2) local index of the diagonal edge in each triangle
     considered: int   # pairable triangle pairs looked at
     refused: int      # of those, refused (non-convex, or Q > q_max)
+    relaxed: Optional[np.ndarray] = None   # (C,) True where only a relaxed fold test allows the quad
+
+    def unrelaxed(self) -> "Candidates":
+        """The candidates without relaxed folds, in the same order: exactly the
+        paper's candidate list (its Q ties are broken by the same edge order)
+        while q_max < 2*pi (at 2*pi or more the paper also takes folds, at Q = 2*pi)."""
+        if self.relaxed is None or not self.relaxed.any():
+            return self
+        keep = ~self.relaxed
+        return Candidates(t=self.t[keep], corners=self.corners[keep], q=self.q[keep], k=self.k[keep],
+                          considered=self.considered, refused=self.refused + int(self.relaxed.sum()))
 
 
 def _dot(u, v):
@@ -100,6 +112,7 @@ def candidate_quads(topo: Topology, q_max: float, phi_min: float, phi_floor=None
             # it is only used where no unrelaxed pairing fits.
             rank = q.copy()
             rank[noise] += RELAXED_PENALTY
+    relaxed = rank != q
     q = np.round(q, Q_DECIMALS)
     rank = np.round(rank, Q_DECIMALS)
     ok = convex & (q <= q_max)
@@ -112,4 +125,5 @@ def candidate_quads(topo: Topology, q_max: float, phi_min: float, phi_floor=None
         k=np.stack([k0[order], k1[order]], axis=1),
         considered=len(q),
         refused=len(q) - len(idx),
+        relaxed=relaxed[order],
     )

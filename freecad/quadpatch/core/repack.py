@@ -10,8 +10,8 @@ the zone holds is listed (growing from each of its quads by the same best-row
 rule as direct.py) and a branch and bound picks the disjoint set of least
 cost, where a patch costs 1 and a leftover triangle costs ``leftover_price``.
 The greedy result is the first incumbent, so a zone only ever gets cheaper.
-Then augmenting paths through 1xk strips take in leftover triangles, and
-strips that meet end to end are joined (augment.py); neither adds a patch.
+At prices above 1/2, augmenting paths through 1xk strips then take in
+leftover triangles, and strips that meet end to end are joined (augment.py).
 
 ``price`` = 1 minimises CAD faces (patches + leftover triangles) and keeps
 every 1x1 patch that cannot be bettered.  Below 1/2 a 1x1 patch is not worth
@@ -267,13 +267,18 @@ def repack_zones(g: Grower, topo: Topology, cand: Candidates, grown, price=LEFTO
 def improved_growing(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
                      zone_quads: int = ZONE_PATCH_QUADS):
     """(grower, patches as Growing): greedy rows (direct.py), then each
-    small-patch zone packed exactly, then augmenting paths and strip joins.
-    zone_quads = 0 stops after the greedy rows (no zones, paths or joins)."""
+    small-patch zone packed exactly, then (at prices above 1/2) augmenting
+    paths and strip joins.  zone_quads = 0 stops after the greedy rows."""
     g, grown = grow_all(topo, cand)
     if zone_quads >= 1:
         grown = repack_zones(g, topo, cand, grown, price, zone_quads)
-        # Leftover triangles covered through strips, then strips joined end to end.
-        grown = merge_strips(g, augment(g, grown, allow_new=price * 2 > 1))
+        if price * 2 > 1:
+            # Leftover triangles covered through strips (paths may end in new
+            # 1x1 patches), then strips joined end to end.  Below 1/2, with no
+            # new patches allowed, this found 18 triangles on the bunny and
+            # nothing elsewhere, for a tenth of the time on small meshes --
+            # time the coverage floor (floor.py) makes better use of.
+            grown = merge_strips(g, augment(g, grown, allow_new=True))
     return g, grown
 
 
