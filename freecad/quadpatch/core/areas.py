@@ -25,17 +25,15 @@ class Areas:
     area_start: np.ndarray   # (A+1,) quads[area_start[i]:area_start[i+1]] is area i
 
 
-def triangle_candidates(cand: Candidates, ntri: int):
-    """CSR lists: for triangle t, ranks[start[t]:start[t+1]] (best first) and
-    the partner triangle of each."""
-    c = len(cand.q)
-    ranks = np.arange(c, dtype=np.int64)
-    flat_t = np.concatenate([cand.t[:, 0], cand.t[:, 1]])
-    flat_r = np.concatenate([ranks, ranks])
-    flat_o = np.concatenate([cand.t[:, 1], cand.t[:, 0]])
-    order = np.lexsort((flat_r, flat_t))
-    start = np.searchsorted(flat_t[order], np.arange(ntri + 1))
-    return start, flat_r[order], flat_o[order]
+def edge_ranks(cand: Candidates, ntri: int) -> np.ndarray:
+    """(3 * ntri,) the rank of the candidate quad across edge k of triangle t
+    at 3*t + k, or -1: a triangle's candidates without sorting anything (the
+    partner across edge k is nbr[t, k])."""
+    rank = np.full(3 * ntri, -1, dtype=np.int64)
+    r = np.arange(len(cand.q), dtype=np.int64)
+    rank[3 * cand.t[:, 0] + cand.k[:, 0]] = r
+    rank[3 * cand.t[:, 1] + cand.k[:, 1]] = r
+    return rank
 
 
 def grow_areas(cand: Candidates, nbr: np.ndarray) -> Areas:
@@ -43,13 +41,10 @@ def grow_areas(cand: Candidates, nbr: np.ndarray) -> Areas:
     c = len(cand.q)
     if c == 0:
         return Areas(np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64))
-    start, fr, fo = triangle_candidates(cand, ntri)
-    S = start.tolist()
-    FR = fr.tolist()
-    FO = fo.tolist()
+    R = edge_ranks(cand, ntri).tolist()
     T0 = cand.t[:, 0].tolist()
     T1 = cand.t[:, 1].tolist()
-    NB = nbr.ravel().tolist()       # flat: NB[3*t + k]
+    NB = nbr.ravel().tolist()       # flat: NB[3*t + k], the partner of R[3*t + k]
     used = bytearray(ntri)
     pushed = bytearray(c)
     taken = []
@@ -75,9 +70,9 @@ def grow_areas(cand: Candidates, nbr: np.ndarray) -> Areas:
             for n in (NB[3 * a], NB[3 * a + 1], NB[3 * a + 2], NB[3 * b], NB[3 * b + 1], NB[3 * b + 2]):
                 if n < 0 or used[n]:
                     continue
-                for i in range(S[n], S[n + 1]):
-                    r2 = FR[i]
-                    if not pushed[r2] and not used[FO[i]]:
+                for i in range(3 * n, 3 * n + 3):
+                    r2 = R[i]
+                    if r2 >= 0 and not pushed[r2] and not used[NB[i]]:
                         pushed[r2] = 1
                         heappush(heap, r2)
         area_start.append(len(taken))
