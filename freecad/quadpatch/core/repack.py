@@ -16,9 +16,9 @@ leftover triangles, and strips that meet end to end are joined (augment.py).
 ``price`` = 1 minimises CAD faces (patches + leftover triangles) and keeps
 every 1x1 patch that cannot be bettered.  Below 1/2 a 1x1 patch is not worth
 its face: the packer uses its two triangles elsewhere or leaves them.  That
-is what meets the issue-5 patch targets (bunny 991 patches at 97.7 %,
-fandisk 132 at 99.0 %), at the price of some coverage and, on fandisk, 30
-more CAD faces than price 1 -- see ``LEFTOVER_PRICE``.
+is what meets the issue-5 patch targets (bunny 990 patches at 97.7 %,
+fandisk 132 at 99.1 % before the coverage floor, floor.py, brings it to the
+paper method's 99.3 % with 14 1x1 patches) -- see ``LEFTOVER_PRICE``.
 
 The improved method also relaxes the dihedral test for noise folds (see
 folds.py).
