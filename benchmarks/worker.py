@@ -305,8 +305,12 @@ def cad_fields(report):
     return row
 
 
+PAIR_SECONDS = 2.0     # per method, for the by-turns timing (see run_pair)
+PAIR_MAX_RUNS = 40
+
+
 def run_pair(job, row):
-    """Both methods timed by turns in one process, best of job["repeat"] each:
+    """Both methods timed by turns in one process, best of the turns for each:
     a load that comes and goes then slows both alike, which two separate
     workers, minutes apart, do not share (their ratio swung 1.3x-2.3x on the
     cow on one busy afternoon)."""
@@ -317,12 +321,19 @@ def run_pair(job, row):
     best = dict.fromkeys(methods, float("inf"))
     for m in methods:              # warm-up: first-call costs (imports, caches) count for neither
         decompose(v, t, method=m)
-    for _ in range(max(1, job.get("repeat", 1))):
+    # At least `repeat` turns, and on small meshes more, up to PAIR_SECONDS of
+    # each method: a cow pair takes 0.1 s, and on a busy afternoon three turns
+    # read 2.04x where two seconds of turns read 1.84-1.85x.
+    runs, spent = 0, 0.0
+    while runs < max(1, job.get("repeat", 1)) or (spent < PAIR_SECONDS and runs < PAIR_MAX_RUNS):
         for m in methods:
             t0 = time.perf_counter()
             decompose(v, t, method=m)
-            best[m] = min(best[m], time.perf_counter() - t0)
-    row.update(seconds=best, repeat=max(1, job.get("repeat", 1)))
+            took = time.perf_counter() - t0
+            best[m] = min(best[m], took)
+            spent += took / len(methods)
+        runs += 1
+    row.update(seconds=best, repeat=runs)
     return row
 
 
