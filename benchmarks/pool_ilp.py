@@ -30,7 +30,6 @@ import argparse
 import os
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -93,7 +92,7 @@ def pool_of_patches(topo, cand, runs, trim, extend=0, seed=0):
     for run in range(runs):
         q = cand.q if run == 0 else cand.q * (1 + 0.1 * rng.standard_normal(len(cand.q)))
         order = np.argsort(q, kind="stable")
-        c = replace(cand, t=cand.t[order], corners=cand.corners[order], q=cand.q[order], k=cand.k[order])
+        c = cand.take(order)
         for price in (0.4, 1.0):
             _, grown = improved_growing(topo, c, price=price)
             greedy.append((run, price, len(grown), m - sum(2 * p.quads for p in grown)))

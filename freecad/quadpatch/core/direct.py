@@ -25,6 +25,7 @@ from typing import List
 
 import numpy as np
 
+from .areas import edge_ranks
 from .model import Patch
 from .quality import Candidates
 from .topology import Topology
@@ -115,12 +116,7 @@ class Grower:
         """RANK[3*t + k]: rank of the candidate quad across edge k of t, or -1
         (made on first use: only the re-packing needs it)."""
         if self._rank is None:
-            cand = self.cand
-            rank = np.full(len(self.Q), -1, dtype=np.int64)
-            r = np.arange(len(cand.q))
-            rank[3 * cand.t[:, 0] + cand.k[:, 0]] = r
-            rank[3 * cand.t[:, 1] + cand.k[:, 1]] = r
-            self._rank = rank.tolist()
+            self._rank = edge_ranks(self.cand, len(self.Q) // 3).tolist()
         return self._rank
 
     # ------------------------------------------------------------------ one row
@@ -181,6 +177,9 @@ class Grower:
             else:
                 bA = bB = -1
                 nA = nB = INF
+                # The same test for oA and oB, written out twice: as a local
+                # function it made the whole growth 1-5 % slower (cow, fandisk,
+                # bunny, 2026-12-15), and the cow's time budget is the tightest.
                 if oA is not None:
                     w0, t2 = oA[0], oA[3]
                     best = INF

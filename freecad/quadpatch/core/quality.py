@@ -42,15 +42,19 @@ class Candidates:
     refused: int      # of those, refused (non-convex, or Q > q_max)
     relaxed: Optional[np.ndarray] = None   # (C,) True where only a relaxed fold test allows the quad
 
+    def take(self, index) -> "Candidates":
+        """These candidates at index (a mask, or ranks in a new order), ranked in that order."""
+        return Candidates(t=self.t[index], corners=self.corners[index], q=self.q[index], k=self.k[index],
+                          considered=self.considered, refused=self.refused,
+                          relaxed=None if self.relaxed is None else self.relaxed[index])
+
     def unrelaxed(self) -> "Candidates":
         """The candidates without relaxed folds, in the same order: exactly the
         paper's candidate list (its Q ties are broken by the same edge order)
         while q_max < 2*pi (at 2*pi or more the paper also takes folds, at Q = 2*pi)."""
         if self.relaxed is None or not self.relaxed.any():
             return self
-        keep = ~self.relaxed
-        return Candidates(t=self.t[keep], corners=self.corners[keep], q=self.q[keep], k=self.k[keep],
-                          considered=self.considered, refused=self.refused + int(self.relaxed.sum()))
+        return self.take(~self.relaxed)
 
 
 def _dot(u, v):

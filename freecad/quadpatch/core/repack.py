@@ -284,5 +284,6 @@ def improved_growing(topo: Topology, cand: Candidates, price: float = LEFTOVER_P
 
 def improved_patches(topo: Topology, cand: Candidates, price: float = LEFTOVER_PRICE,
                      zone_quads: int = ZONE_PATCH_QUADS) -> List[Patch]:
-    """The improved method's patches (see improved_growing)."""
+    """improved_growing's patches as Patch objects: the re-packing alone,
+    without the coverage floor that decompose() adds (floor.py)."""
     return to_patches(improved_growing(topo, cand, price, zone_quads)[1], topo.rep)
