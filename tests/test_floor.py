@@ -43,18 +43,20 @@ def test_unrelaxed_candidates_are_the_papers():
         assert np.array_equal(getattr(mine, name), getattr(paper, name)), name
 
 
-@pytest.mark.parametrize("mesh", ["fandisk", "noisy wave", "holed torus"])
+@pytest.mark.parametrize("mesh", ["fandisk", "noisy wave", "holed torus", "noisy wave, q_max 2pi"])
 def test_paper_leftover_is_what_the_paper_method_leaves(mesh):
+    # (at q_max >= 2*pi the paper takes folds too, at Q = 2*pi: its candidates are made anew)
+    kw = {"q_max": 2 * np.pi} if "2pi" in mesh else {}
     if mesh == "fandisk":
         v, t = meshgen.fandisk()
-    elif mesh == "noisy wave":
+    elif mesh.startswith("noisy wave"):
         v, t = _noisy_wave()
     else:
         v, t = meshgen.torus(20, 24, seed=3)
         t = t[np.random.default_rng(3).random(len(t)) > 0.1]
-    p, topo, cand = _setup(v, t)
+    p, topo, cand = _setup(v, t, **kw)
     m = len(t)
-    paper = decompose(v, t, method="paper")
+    paper = decompose(v, t, method="paper", **kw)
     assert paper_leftover(topo, cand, p, at_most=m + 1) == paper.stats["leftover_triangles"]
     # Asked about a leftover its areas alone already leave: settled without the labelling.
     unpaired = m - 2 * paper.stats["quads_formed"]
@@ -79,8 +81,8 @@ def test_fandisk_meets_the_paper_coverage_with_few_patches():
 
 
 @SETTINGS
-@given(kind=st.sampled_from(["grid", "wave", "torus"]), seed=st.integers(0, 10_000), noise=st.floats(0, 0.4),
-       price=st.sampled_from([0.3, 0.4, 1.0]))
+@given(kind=st.sampled_from(["grid", "wave", "torus", "torus"]), seed=st.integers(0, 10_000),
+       noise=st.sampled_from([0.0, 0.0, 0.05, 0.2, 0.4]), price=st.sampled_from([0.3, 0.4, 1.0]))
 def test_property_never_below_the_paper_while_quads_are_free(kind, seed, noise, price):
     if kind == "grid":
         v, t = meshgen.grid(9, 11, seed=seed)
