@@ -90,9 +90,9 @@ HOSTILE = {
     "lying-count.stl": (meshgen.stl_binary(V, T, count=10**9), "announces 1000000000 triangles"),
     "truncated-ascii.stl": (GOOD_ASCII[: len(GOOD_ASCII) // 2], "truncated"),
     "unfinished-ascii.stl": (b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n", "truncated"),
-    "truncated.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1", "no triangles could be read"),
-    "nan.obj": (b"v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n", "no triangles"),
-    "truncated.ply": (PLY_HEAD + b"0 0 0\n1 0 0\n", "no triangles could be read"),
+    "truncated.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1", "line 3: a vertex needs 3 coordinates"),
+    "nan.obj": (b"v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n", "line 2: 'nan' is not a finite number"),
+    "truncated.ply": (PLY_HEAD + b"0 0 0\n1 0 0\n", "the PLY header announces 3 'vertex' records but the file holds 2"),
     "notes.txt": (b"hello", "File extension not supported"),
 }
 
@@ -206,7 +206,7 @@ def run_with_memory(free, *args):
 @needs_freecad
 def test_convert_refuses_a_mesh_too_big_for_memory(tmp_path, torus_obj):
     ntri = 2 * 20 * 16
-    free = int(ntri * 2400 / 0.8)  # enough to decompose (1600 B/triangle), not to convert (3200)
+    free = int(ntri * 2400 / 0.8)  # enough to decompose (2000 B/triangle), not to convert (4000)
     out = tmp_path / "out.step"
     res = run_with_memory(free, "convert", str(torus_obj), "-o", str(out), "--json", str(tmp_path / "r.json"))
     assert res.returncode == 2, res.stdout + res.stderr
@@ -264,11 +264,33 @@ HOSTILE_EXPECTED = {          # file -> words of the one error line, or a check 
     "three-triangles-on-one-edge.obj": lambda r: r["triangle_faces"] == 4 and r["nonmanifold_edges"] >= 1,
     "flipped-orientation.obj": lambda r: r["patches"] == 1 and r["coverage"] == 1.0,
     "degenerate-and-duplicates.obj": "all 4 triangles of the mesh are degenerate",
-    "truncated.obj": "no triangles could be read",
-    "truncated.ply": "no triangles could be read",
+    "truncated.obj": "line 3: a vertex needs 3 coordinates",
+    "truncated.ply": "the PLY header announces 3 'vertex' records but the file holds 2",
     "truncated-binary.stl": "not a complete binary STL",
     "unfinished-ascii.stl": "truncated",
     "not-a-mesh.stl": "too short to be an STL file",
+    # issue 14: read exactly as written (FreeCAD's reader dropped or shifted these), or refused with the line
+    "bom-indent-crlf.obj": lambda r: (r["triangles"], r["vertices"], r["patches"], r["coverage"]) == (4, 6, 1, 1.0),
+    "pentagon-and-quad.obj": lambda r: (r["triangles"], r["vertices"], r["patches"]) == (5, 7, 1),
+    "homogeneous-w.obj": lambda r: (r["triangles"], r["vertices"]) == (2, 4),
+    "relative-and-slashes.obj": lambda r: (r["triangles"], r["vertices"]) == (2, 4),
+    "binary-solid-header.stl": lambda r: (r["triangles"], r["triangle_faces"]) == (2, 2),
+    "nul-padded-ascii.stl": lambda r: (r["triangles"], r["triangle_faces"]) == (2, 2),
+    "text-after-endsolid.stl": lambda r: (r["triangles"], r["triangle_faces"]) == (2, 2),
+    "one-facet-ascii.stl": lambda r: (r["triangles"], r["triangle_faces"]) == (1, 1),
+    "quads-and-triangles.ply": lambda r: (r["triangles"], r["vertices"], r["patches"]) == (5, 7, 1),
+    "tristrips-binary.ply": lambda r: (r["triangles"], r["vertices"], r["patches"], r["coverage"]) == (6, 8, 1, 1.0),
+    "big-endian-quads.ply": lambda r: (r["triangles"], r["vertices"], r["patches"], r["coverage"]) == (4, 6, 1, 1.0),
+    "index-zero.obj": "line 5: vertex index 0 (OBJ counts vertices from 1)",
+    "index-out-of-range.obj": "line 5: vertex index 9 is out of range",
+    "word-coordinate.obj": "line 2: 'abc' is not a number",
+    "inf-coordinate.obj": "line 3: 'inf' is not a finite number",
+    "nan-coordinate.stl": "line 5: 'nan' is not a finite number",
+    "comma-decimal.stl": "line 5: '0,5' is not a number (the decimal separator must be '.')",
+    "four-vertex-facet.stl": "line 2: the facet has 4 vertex lines",
+    "binary-longer-than-announced.stl": "its header announces 2 triangles (184 bytes) but the file has 194 bytes",
+    "binary-nan.stl": "triangle record 2 of 2: a coordinate is NaN or infinite",
+    "record-mismatch.ply": "line 16: the 'face' record holds 5 numbers but the header's layout takes 4",
 }
 
 

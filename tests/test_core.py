@@ -317,8 +317,8 @@ def test_mesh_too_large_for_memory_is_refused_up_front(monkeypatch):
     monkeypatch.setattr(pipeline, "available_memory", lambda: 100_000)
     with pytest.raises(MeshError) as info:
         decompose(v, t)
-    # 200 triangles need 320,000 bytes: said in kB, not as "0.0 GiB"
-    assert "200 triangles" in str(info.value) and "needs about 312 kB" in str(info.value)
+    # 200 triangles need 400,000 bytes: said in kB, not as "0.0 GiB"
+    assert "200 triangles" in str(info.value) and "needs about 391 kB" in str(info.value)
     assert "only 98 kB is available" in str(info.value)
     monkeypatch.setattr(pipeline, "available_memory", lambda: None)
     assert decompose(v, t).stats["coverage"] == 1.0

@@ -178,7 +178,7 @@ def test_gui_session_linked_into_mod(tmp_path):
     reg = r["registration"]
     assert reg["workbenches"] == ["QuadPatchWorkbench"] and reg["active"] == "QuadPatchWorkbench"
     assert reg["register_again"] is False and reg["modules"] == ["freecad.quadpatch.init_gui"]
-    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export"] and reg["toolbar"]
+    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export", "QuadPatch_ImportExact"] and reg["toolbar"]
 
     d = r["decompose"]
     assert d["command_inactive_without_mesh"] and d["command_active_with_mesh"]
@@ -274,7 +274,7 @@ def test_gui_registers_once_as_a_namespace_package(tmp_path, how):
     assert reg["register_again"] is False and reg["modules"] == ["freecad.quadpatch.init_gui"]
     if how == "namespace":
         assert os.path.realpath(reg["init_gui_file"]).startswith(REPO)
-    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export"] and reg["toolbar"]
+    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export", "QuadPatch_ImportExact"] and reg["toolbar"]
 
 
 @needs_cmd

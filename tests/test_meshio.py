@@ -1,87 +1,138 @@
-"""Mesh files -> arrays: FreeCAD decides the topology, text files keep their double-precision digits."""
+"""meshio: read_mesh / read_mesh_file keep every file's own digits, merge nothing, and fall back to
+FreeCAD's Mesh module only for formats our readers do not know."""
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 import meshgen
-from freecad.quadpatch.meshio import read_mesh
+from freecad.quadpatch.core.model import MeshError
+from freecad.quadpatch.fcenv import load_mesh
+from freecad.quadpatch.meshio import read_mesh, read_mesh_file
 
 # 0.1, 0.7, 1/3 ... are not float32 numbers: FreeCAD's float32 points would move them by ~1e-9
 CORNERS = np.array([[0.1, 0.2, 0.3], [1.1, 0.2, 0.3], [1.1, 1.7, 0.3], [0.1, 1.7, 0.9], [0.6, 0.95, 1 / 3]])
 FACES = [(0, 1, 4), (1, 2, 4), (2, 3, 4), (3, 0, 4)]
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _by_triangles(V, T):
-    """Corner coordinates of every triangle, in a form independent of vertex numbering."""
-    V = np.asarray(V)
-    return sorted(tuple(sorted(map(tuple, V[list(t)]))) for t in T)
+def _mesh_module():
+    """FreeCAD's Mesh module, or None where FreeCAD is not installed."""
+    try:
+        return load_mesh()
+    except ImportError:
+        return None
+
+
+Mesh = _mesh_module()
+needs_freecad = pytest.mark.skipif(Mesh is None, reason="FreeCAD is not available")
 
 
 def test_obj_vertices_keep_the_file_digits_not_float32(tmp_path):
     path = tmp_path / "pyramid.obj"
     meshgen.write_obj(path, CORNERS, FACES)
     V, T = read_mesh(path)
-    assert len(T) == 4
-    assert _by_triangles(V, T) == _by_triangles(CORNERS, FACES)  # exact, not within float32's 6e-8
+    assert V.dtype == np.float64 and T.dtype == np.int64
+    assert np.array_equal(V, CORNERS) and T.tolist() == [list(f) for f in FACES]
     assert np.any(V != V.astype(np.float32))
 
 
-def test_unused_and_repeated_obj_vertices_still_map_to_their_digits(tmp_path):
-    # an unused vertex first (FreeCAD drops it) and a corner written twice (FreeCAD merges it)
+def test_unused_vertices_are_left_out_and_repeated_ones_kept(tmp_path):
+    # an unused vertex first (left out) and a corner written twice (kept: the core welds it)
     pts = np.vstack([[[5.5, 5.1, 5.3]], CORNERS, CORNERS[:1]])
     faces = [(a + 1, b + 1, c + 1) for a, b, c in FACES]
     faces[0] = (6, 2, 5)
     path = tmp_path / "messy.obj"
     meshgen.write_obj(path, pts, faces)
     V, T = read_mesh(path)
-    assert _by_triangles(V, T) == _by_triangles(CORNERS, FACES)
+    assert np.array_equal(V, np.vstack([CORNERS, CORNERS[:1]]))
+    assert T.tolist() == [[5, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]]
 
 
-def test_two_file_values_on_one_float32_keep_freecads_point(tmp_path):
-    # 0.1 and the next double after it round to the same float32: which digits are meant is unknowable
+def test_two_values_on_one_float32_keep_their_own_digits(tmp_path):
+    # 0.1 and the next double after it round to the same float32: FreeCAD merged them into one point
     close = np.nextafter(0.1, 1.0)
     pts = np.vstack([CORNERS, [[close, 0.2, 0.3]]])
     path = tmp_path / "clash.obj"
     meshgen.write_obj(path, pts, FACES + [(5, 1, 2)])
     V, T = read_mesh(path)
-    at = np.abs(V - [0.1, 0.2, 0.3]).max(axis=1) < 1e-6
-    assert at.any()
-    assert np.all(V[at] == CORNERS[0].astype(np.float32).astype(np.float64))
-    assert 1.1 in V[:, 0].tolist() and 0.9 in V[:, 2].tolist()  # the other points keep their digits
+    assert np.array_equal(V, pts) and T[-1].tolist() == [5, 1, 2]
 
 
 def test_ascii_stl_keeps_its_digits_and_binary_stl_its_float32(tmp_path):
     ascii_path = tmp_path / "p.stl"
     ascii_path.write_bytes(meshgen.stl_ascii(CORNERS, FACES))
     V, T = read_mesh(ascii_path)
-    assert _by_triangles(V, T) == _by_triangles(CORNERS, FACES)
-
+    assert np.array_equal(V, CORNERS[np.array(FACES).ravel()]) and T.tolist() == [[0, 1, 2], [3, 4, 5], [6, 7, 8],
+                                                                                [9, 10, 11]]
     bin_path = tmp_path / "b.stl"          # its header starts with "solid": still binary
     bin_path.write_bytes(meshgen.stl_binary(CORNERS, FACES))
-    Vb, Tb = read_mesh(bin_path)
-    c32 = CORNERS.astype(np.float32).astype(np.float64)
-    assert _by_triangles(Vb, Tb) == _by_triangles(c32, FACES)
+    m = read_mesh_file(bin_path)
+    assert np.array_equal(m.vertices, CORNERS[np.array(FACES).ravel()].astype(np.float32).astype(np.float64))
+    assert (m.format, m.single_precision) == ("stl-binary", True)
 
 
-@pytest.mark.parametrize("junk", ["v 1 2\n", "v nan 0 0\n", "v a b c\n"])
-def test_odd_vertex_lines_never_break_reading(tmp_path, junk):
+@pytest.mark.parametrize("junk, message", [("v 1 2\n", "line 1: a vertex needs 3 coordinates"),
+                                           ("v nan 0 0\n", "line 1: 'nan' is not a finite number"),
+                                           ("v a b c\n", "line 1: 'a' is not a number")])
+def test_odd_vertex_lines_are_refused_with_their_line(tmp_path, junk, message):
     path = tmp_path / "odd.obj"
     meshgen.write_obj(path, CORNERS, FACES, header=junk)
-    try:
-        V, T = read_mesh(path)
-    except Exception as exc:  # FreeCAD may refuse the file: then with our one-line error
-        from freecad.quadpatch.core.model import MeshError
-        assert isinstance(exc, MeshError)
-        return
-    assert len(T) >= 4 and np.all(np.isfinite(V))
-    # A line of two numbers is not a triple, so the rest keep their digits; a
-    # triple that is not three finite numbers sends the whole file back to
-    # FreeCAD's float32 points (meshio.exact_points).
-    c32 = CORNERS.astype(np.float32)
-    hits = 0
-    for x in V:
-        hit = np.all(x.astype(np.float32) == c32, axis=1)
-        if hit.any():
-            hits += 1
-            expect = CORNERS[hit][0] if junk == "v 1 2\n" else c32[hit][0].astype(np.float64)
-            assert np.array_equal(x, expect), (x, expect)
-    assert hits >= 4
+    with pytest.raises(MeshError) as info:
+        read_mesh(path)
+    assert str(info.value).startswith(f"{path}: {message}")
+
+
+def test_read_mesh_gives_the_arrays_of_read_mesh_file(tmp_path):
+    path = tmp_path / "q.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nf 1 2 3 4\n")
+    V, T = read_mesh(path)
+    m = read_mesh_file(path)
+    assert np.array_equal(V, m.vertices) and np.array_equal(T, m.triangles)
+    assert T.tolist() == [[0, 1, 2], [0, 2, 3]] and (m.polygons_triangulated, m.unused_vertices) == (1, 1)
+
+
+@pytest.mark.parametrize("kind, message", [("missing", "no such file"), ("folder", "is a folder, not a mesh file"),
+                                           ("empty", "the file is empty")])
+def test_paths_that_are_not_mesh_files(tmp_path, kind, message):
+    path = tmp_path / "x.obj"
+    if kind == "folder":
+        path.mkdir()
+    elif kind == "empty":
+        path.write_bytes(b"")
+    with pytest.raises(MeshError) as info:
+        read_mesh(path)
+    assert str(info.value) == f"{path}: {message}"
+
+
+def test_our_formats_need_no_freecad(tmp_path):
+    meshgen.write_obj(tmp_path / "a.obj", CORNERS, FACES)
+    (tmp_path / "a.stl").write_bytes(meshgen.stl_binary(CORNERS, FACES))
+    code = ("import sys; sys.modules['FreeCAD'] = None; sys.modules['Mesh'] = None\n"
+            "from freecad.quadpatch.meshio import read_mesh\n"
+            f"print(len(read_mesh({str(tmp_path / 'a.obj')!r})[1]), len(read_mesh({str(tmp_path / 'a.stl')!r})[1]))")
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout.split() == ["4", "4"], res.stderr
+
+
+@needs_freecad
+def test_other_formats_are_read_by_freecad(tmp_path):
+    mesh = Mesh.Mesh()
+    mesh.addFacet(0, 0, 0, 1, 0, 0, 0, 1, 0.1)
+    mesh.addFacet(1, 0, 0, 1, 1, 0, 0, 1, 0.1)
+    path = str(tmp_path / "m.bms")            # FreeCAD's own binary mesh format
+    mesh.write(path)
+    m = read_mesh_file(path)
+    assert (m.format, m.single_precision, len(m.vertices), len(m.triangles)) == ("freecad", True, 4, 2)
+    assert m.vertices[m.triangles[0]].tolist() == [[0, 0, 0], [1, 0, 0], np.float32([0, 1, 0.1]).tolist()]
+
+
+@needs_freecad
+def test_a_format_freecad_does_not_know_is_refused_in_one_sentence(tmp_path):
+    path = tmp_path / "notes.txt"
+    path.write_text("hello")
+    with pytest.raises(MeshError) as info:
+        read_mesh(path)
+    assert str(info.value).startswith(f"{path}: FreeCAD cannot read this file as a mesh (")

@@ -2,37 +2,76 @@
 
 Runs from a plain clone with Debian's python3 (FreeCAD's library is found by
 :mod:`freecad.quadpatch.fcenv`) or inside ``freecadcmd``.  Bad input gives one
-line on stderr and exit status 2; no traceback reaches the user, and no
-partial output file is left behind.
+line on stderr and exit status 2 (a failure that is not the input's fault:
+one line and status 1); no traceback reaches the user.  Outputs are checked
+before any work (none may be the input or another output, each must be
+writable) and written all or nothing (:class:`freecad.quadpatch.atomic.Outputs`),
+also when the run is interrupted by Ctrl-C or SIGTERM.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
+import re
+import signal
 import sys
 import time
 
-from .atomic import write_text_atomic
+from .atomic import Terminated, check_outputs, signals_as_exceptions, write_text_atomic
 from .core.model import METHODS, MeshError, Params, without_timings
 
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
+EXIT_INTERRUPTED = 130              # 128 + SIGINT, as a shell reports Ctrl-C
+EXIT_TERMINATED = 128 + signal.SIGTERM
+
+_NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)(?:e[+-]?\d+)?"
+#: The angles the options take: a number of radians, degrees ('150deg', '150°'),
+#: or a multiple of pi ('pi/2', '5pi/6', '2*pi/3', '-pi/4').  A grammar, not
+#: eval: '9**9**9' would otherwise compute for ever.
+_ANGLE = re.compile(rf"(?P<sign>[+-]?)\s*(?:(?P<number>{_NUMBER})\s*(?P<deg>deg|°)?"
+                    rf"|(?:(?P<k>{_NUMBER})\s*\*?\s*)?(?:pi|π)(?:\s*/\s*(?P<n>{_NUMBER}))?)")
+
+
+def _pi_multiple(k, n):
+    """k*pi/n of the pattern's groups (either may be absent)."""
+    divisor = float(n) if n else 1.0
+    if divisor == 0.0:
+        raise ZeroDivisionError
+    return (float(k) if k else 1.0) * math.pi / divisor
 
 
 def _angle(text):
-    """Radians, or an expression like 'pi/2' or '150deg'."""
-    t = text.strip().lower()
-    try:
-        if t.endswith("deg"):
-            return math.radians(float(t[:-3]))
-        expr = t.replace("pi", repr(math.pi))
-        if set(expr) <= set("0123456789.+-*/() e"):
-            return float(eval(expr, {"__builtins__": {}}, {}))  # noqa: S307 - digits and operators only
-        return float(t)
-    except Exception:
-        raise argparse.ArgumentTypeError(f"not an angle: {text!r} (radians, 'pi/2' or '150deg')") from None
+    """Radians from an option: a number (radians), 'Ndeg' or 'N°', or '[k[*]]pi[/n]' (see _ANGLE)."""
+    m = _ANGLE.fullmatch(text.strip().lower())
+    value = math.nan
+    if m is not None and m["number"] is not None:
+        value = float(m["number"])
+        value = math.radians(value) if m["deg"] else value
+    elif m is not None:
+        with contextlib.suppress(ZeroDivisionError):
+            value = _pi_multiple(m["k"], m["n"])
+    if not math.isfinite(value):
+        shown = text if len(text) <= 40 else text[:40] + "..."
+        raise argparse.ArgumentTypeError(f"not an angle: {shown!r} (radians such as 1.2, degrees such as 150deg, "
+                                         "or a multiple of pi such as pi/2, 5pi/6 or 2*pi/3)")
+    return -value if m["sign"] == "-" else value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the README's errors: one line ``quadpatch: error: ...`` and status 2, no usage block.
+
+    The usage and options stay one ``--help`` away; subcommand parsers are
+    made of this class too (argparse uses the parent's class).
+    """
+
+    def error(self, message):
+        """Print the one line and exit with status 2 (argparse's own error() prints the usage first)."""
+        message = " ".join(str(message).splitlines())
+        self.exit(EXIT_BAD_INPUT, f"quadpatch: error: {message} (see --help)\n")
 
 
 def _add_core_options(p):
@@ -60,14 +99,17 @@ def _add_core_options(p):
 
 
 def _params(args) -> Params:
+    """The core's parameters from the options, checked now: a bad value is refused before the mesh is read."""
     return Params(q_max=args.q_max, phi_min=args.phi_min, method=args.method,
                   min_polygon_quads=args.min_polygon_quads, min_patch_quads=args.min_patch_quads,
-                  leftover_price=args.leftover_price, phi_floor=args.phi_floor, periodic=not args.no_periodic)
+                  leftover_price=args.leftover_price, phi_floor=args.phi_floor,
+                  periodic=not args.no_periodic).validated()
 
 
 def parser():
-    p = argparse.ArgumentParser(prog="python3 -m freecad.quadpatch",
-                                description="Triangle mesh -> quadrangulated patches -> B-spline CAD surfaces.")
+    """The command line's parser (errors: one line, see _Parser)."""
+    p = _Parser(prog="python3 -m freecad.quadpatch",
+                description="Triangle mesh -> quadrangulated patches -> B-spline CAD surfaces.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     d = sub.add_parser("decompose", help="decompose a mesh into patches and write a JSON report")
     d.add_argument("mesh", help="mesh file (any format FreeCAD's Mesh module reads: STL, OBJ, PLY, OFF, ...)")
@@ -93,54 +135,82 @@ def _progress(stage, fraction):
         print(f"quadpatch: {stage} done ({fraction:.0%})", file=sys.stderr, flush=True)
 
 
-def _check_output_path(path, what):
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise MeshError(f"{what} {path}: folder {folder} does not exist")
-    if os.path.isdir(path):
-        raise MeshError(f"{what} {path}: is a folder")
+def _silence_stdout():
+    """Point stdout at /dev/null, so that Python's own flush at exit does not fail again (with a traceback)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):    # stdout is not a file (captured by a test)
+        pass
+
+
+def _print_summary(line):
+    """Print the summary now, so that a full disk or closed pipe on stdout is an error (exit 1), not lost at exit."""
+    try:
+        print(line, flush=True)
+    except OSError as exc:
+        _silence_stdout()
+        raise OSError(exc.errno, f"cannot write the summary ({exc.strerror or exc})", "standard output") from None
+
+
+def _decompose_summary(mesh, dec, seconds):
+    """decompose's one stdout line."""
+    s = dec.stats
+    return (f"{os.path.basename(mesh)}: {s['triangles']} triangles -> {s['patches']} patches "
+            f"({s['patches_ge2_quads']} of >= 2 quads), coverage {100 * s['coverage']:.2f} %, "
+            f"{s['leftover_triangles']} triangles left over, largest patch {s['largest_patch'][0]}x{s['largest_patch'][1]}, "
+            f"{s['seconds_total']:.2f} s (+ {seconds - s['seconds_total']:.2f} s reading)")
 
 
 def cmd_decompose(args):
+    """decompose: the report to --json (if asked for), all or nothing, and one line to stdout."""
+    from .cad.convert import check_announced_memory, naming_file
     from .core import decompose
+    from .core.pipeline import check_memory
     from .meshio import read_mesh
-    if args.json:
-        _check_output_path(args.json, "--json")
+    check_outputs([("the input mesh", args.mesh)], [("--json", args.json)])
     params = _params(args)
+    check_announced_memory(args.mesh, check_memory)
     t0 = time.perf_counter()
     _progress("read", 0.0)
     vertices, triangles = read_mesh(args.mesh)
-    dec = decompose(vertices, triangles, params, progress=_progress)
-    report = dec.to_dict()
-    report["source"] = os.path.abspath(args.mesh)
+    with naming_file(args.mesh):
+        dec = decompose(vertices, triangles, params, progress=_progress)
     if args.json:
+        report = dec.to_dict()
+        report["source"] = os.path.abspath(args.mesh)
         if not args.timings:
             report = without_timings(report)
         write_text_atomic(args.json, json.dumps(report, separators=(",", ":"), sort_keys=True))
-    s = dec.stats
-    print(f"{os.path.basename(args.mesh)}: {s['triangles']} triangles -> {s['patches']} patches "
-          f"({s['patches_ge2_quads']} of >= 2 quads), coverage {100 * s['coverage']:.2f} %, "
-          f"{s['leftover_triangles']} triangles left over, largest patch {s['largest_patch'][0]}x{s['largest_patch'][1]}, "
-          f"{s['seconds_total']:.2f} s (+ {time.perf_counter() - t0 - s['seconds_total']:.2f} s reading)")
+    _print_summary(_decompose_summary(args.mesh, dec, time.perf_counter() - t0))
     return 0
 
 
 def cmd_convert(args):
+    """convert: STEP (+ IGES, JSON, PNG) written all or nothing, warnings to stderr, one line to stdout."""
     from .cad.convert import run_convert
-    for path, what in ((args.output, "-o"), (args.iges, "--iges"), (args.json, "--json"), (args.png, "--png")):
-        if path:
-            _check_output_path(path, what)
+    check_outputs([("the input mesh", args.mesh)],
+                  [("-o", args.output), ("--iges", args.iges), ("--json", args.json), ("--png", args.png)])
     report = run_convert(args.mesh, args.output, iges_path=args.iges, json_path=args.json, png_path=args.png,
                          params=_params(args), degree=args.degree, keep_triangles=not args.no_triangles,
                          progress=_progress, timings=args.timings)
     for w in report.get("warnings", []):
         print(f"quadpatch: warning: {w}", file=sys.stderr)
-    print(summary_line(args.mesh, report))
+    _print_summary(summary_line(args.mesh, report))
     return 0
 
 
+def _file_size(nbytes):
+    """A file's size for the summary: MB (10**6) with one decimal, kB below a megabyte."""
+    return f"{nbytes / 1e6:.1f} MB" if nbytes >= 1e6 else f"{nbytes / 1e3:.0f} kB"
+
+
 def summary_line(mesh, r):
-    """The report's headline numbers on one line (what the README's main command shows)."""
+    """The report's headline numbers on one line (what the README's main command shows).
+
+    Each file's size is its own (the report takes it from the file written).
+    """
     def g(k, default="?"):
         v = r.get(k, default)
         return default if v is None else v
@@ -157,39 +227,66 @@ def summary_line(mesh, r):
             f"(bounding-box diagonal {num('bbox_diagonal')})")
     if isinstance(r.get("volume_error"), float):
         line += f"; volume within {100 * r['volume_error']:.2f} % of the mesh's"
-    if isinstance(r.get("step_bytes"), int):
-        line += f"; STEP {r['step_bytes'] / 1e6:.1f} MB"
+    for key, name in (("step_bytes", "STEP"), ("iges_bytes", "IGES")):
+        if isinstance(r.get(key), int):
+            line += f"; {name} {_file_size(r[key])}"
     return line + f"; {g('seconds_total')} s"
 
 
-def main(argv=None):
-    p = parser()
-    args = p.parse_args(argv)
-    if not args.command:
-        p.print_help(sys.stderr)
-        return EXIT_BAD_INPUT
+def _one_line(text):
+    """``text`` on one line: the README promises one line per error."""
+    return " ".join(str(text).splitlines()) or "unknown error"
+
+
+def _fail(message, status=EXIT_FAILED):
+    """Print ``quadpatch: error: message`` (one line) on stderr; returns ``status``."""
+    print(f"quadpatch: error: {_one_line(message)}", file=sys.stderr)
+    return status
+
+
+def _os_message(exc):
+    """An OSError as one line naming its file: 'out.step: cannot write this file (No space left on device)'."""
+    text = exc.strerror or str(exc)
+    return f"{exc.filename}: {text}" if exc.filename else text
+
+
+def _run(args):
+    """The command, every failure turned into one line on stderr and its exit status."""
     try:
         if args.command == "decompose":
             return cmd_decompose(args)
         return cmd_convert(args)
-    except MeshError as exc:
-        print(f"quadpatch: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except ImportError as exc:  # FreeCAD missing
-        print(f"quadpatch: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    except (MeshError, ImportError) as exc:     # bad input, or FreeCAD missing
+        return _fail(exc, EXIT_BAD_INPUT)
     except KeyboardInterrupt:
         print("quadpatch: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print("quadpatch: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except MemoryError:
-        print("quadpatch: error: out of memory; the mesh is too large for this machine", file=sys.stderr)
-        return EXIT_FAILED
-    except OSError as exc:
-        print(f"quadpatch: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _fail("out of memory; the mesh is too large for this machine")
+    except OSError as exc:                      # a write failed (disk full, /dev/full, permissions)
+        return _fail(_os_message(exc))
     except Exception as exc:  # a fault of ours or of OpenCASCADE: one line, details on request
         if os.environ.get("QUADPATCH_DEBUG"):
             raise
-        print(f"quadpatch: error: {type(exc).__name__}: {exc} (this is a bug or an OpenCASCADE failure; "
-              "QUADPATCH_DEBUG=1 shows the traceback)", file=sys.stderr)
-        return EXIT_FAILED
+        return _fail(f"{type(exc).__name__}: {exc} (this is a bug or an OpenCASCADE failure; "
+                     "QUADPATCH_DEBUG=1 shows the traceback)")
+
+
+def main(argv=None):
+    """Run one command line; returns its exit status (0; 1 failed; 2 bad input; 130 Ctrl-C; 143 SIGTERM).
+
+    SIGINT and SIGTERM become exceptions while the command runs, so that an
+    interrupted run removes its temporary files and leaves existing ones as
+    they were.
+    """
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as exc:           # --help (0), or a bad argument (2, its one line printed)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    if not args.command:
+        return _fail("no command given: decompose or convert (see --help)", EXIT_BAD_INPUT)
+    with signals_as_exceptions():
+        return _run(args)

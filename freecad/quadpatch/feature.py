@@ -9,7 +9,7 @@ FreeCADGui; the view provider is attached only when the GUI is up.
 import math
 
 from .fcenv import load_freecad
-from .core.model import METHODS, MeshError, Params
+from .core.model import METHODS, MeshError, Params, plain_flag, plain_number, shown
 
 FreeCAD = load_freecad()
 import Part  # noqa: E402  (must follow FreeCAD)
@@ -132,18 +132,46 @@ def parameters(obj):
 
 
 def set_parameters(obj, values):
-    """Write parameters (property names or core names such as q_max) without recomputing."""
+    """Write parameters (property names or core names such as q_max) without recomputing.
+
+    Each value is checked for its kind first (QuadPatchError, never
+    TypeError) and handed to FreeCAD as a plain Python value, so numpy
+    scalars work and a bool or a string is refused where a number is due.
+    Ranges are the core's to judge, at recompute (Status).
+    """
     for key, value in values.items():
         name = _KEYWORDS.get(key, key)
         if name not in PARAMETER_NAMES:
-            raise QuadPatchError(f"unknown QuadPatch parameter {key!r}; known: "
+            raise QuadPatchError(f"unknown QuadPatch parameter {shown(key)}; known: "
                                  f"{', '.join(sorted(set(_KEYWORDS) | set(PARAMETER_NAMES)))}")
-        if name in ANGLE_NAMES and key != name:
-            value = math.degrees(value)   # keyword arguments follow the core: radians
+        plain = _plain_property_value(key, name, value)
         try:
-            setattr(obj, name, value)
+            setattr(obj, name, plain)
         except (TypeError, ValueError) as exc:
-            raise QuadPatchError(f"parameter {key}={value!r} is refused: {exc}") from None
+            raise QuadPatchError(f"parameter {key}={shown(value)} is refused: {exc}") from None
+
+
+_PROPERTY_TYPES = {p[0]: p[1] for p in PARAMETERS}
+
+
+def _plain_property_value(key, name, value):
+    """value for property ``name`` as FreeCAD wants it (degrees for a radian keyword), or QuadPatchError."""
+    ptype = _PROPERTY_TYPES[name]
+    if ptype == "App::PropertyBool":
+        plain, kind = plain_flag(value), "True or False"
+    elif ptype == "App::PropertyEnumeration":
+        plain, kind = (str(value) if isinstance(value, str) else None), f"one of {', '.join(METHODS)}"
+    else:
+        plain = plain_number(value, whole=ptype == "App::PropertyInteger")
+        kind = "a whole number" if ptype == "App::PropertyInteger" else "a finite number"
+    if plain is None:
+        raise QuadPatchError(f"parameter {key}={shown(value)} is refused: it must be {kind}")
+    if name in ANGLE_NAMES and key != name:
+        plain = math.degrees(plain)   # keyword arguments follow the core: radians
+    if name in ANGLE_NAMES and abs(plain) > 360:
+        # App::PropertyAngle would clamp it to 360 degrees without a word.
+        raise QuadPatchError(f"parameter {key}={shown(value)} is refused: it must be within 360 degrees (2*pi)")
+    return plain
 
 
 # make_patches keyword -> property; angles given as keywords are radians like the core's Params.
@@ -169,6 +197,7 @@ class QuadPatchFeature:
     def ensure_properties(obj):
         """Add missing properties; also run on restore so older documents gain new ones."""
         present = set(obj.PropertiesList)
+        obj.setEditorMode("Placement", _READ_ONLY)    # it follows the source mesh's (see execute)
         if "Source" not in present:
             obj.addProperty("App::PropertyLink", "Source", "Base",
                             QT_TRANSLATE_NOOP("App::Property", "The mesh to decompose; it is never modified."))
@@ -199,7 +228,9 @@ class QuadPatchFeature:
                                        "Coverage": 0.0, "MaxGap": 0.0, "MaxDeviation": 0.0, "Status": message}, [])
             FreeCAD.Console.PrintError(f"QuadPatch {obj.Label}: {message}\n")
             return
-        shape.Placement = obj.Placement
+        # The feature sits where its mesh is: while recomputing, FreeCAD gives
+        # the stored shape the feature's own Placement.
+        obj.Placement = shape.Placement
         _store(obj, shape, results, face_patch)
 
     def onDocumentRestored(self, obj):
@@ -280,7 +311,6 @@ def build(obj):
 
     Raises MeshError (one sentence) for anything the user can fix.
     """
-    from .meshio import mesh_to_arrays
     from .core import decompose
     from .cad import build_shape, check_cad_memory
 
@@ -297,7 +327,7 @@ def build(obj):
                     leftover_price=float(values["LeftoverPrice"]), phi_floor=math.radians(values["PhiFloor"]),
                     periodic=bool(values["Periodic"]),
                     method=str(values["Method"])).validated()
-    vertices, triangles = mesh_to_arrays(source.Mesh)
+    vertices, triangles = source_arrays(source)
     degree, keep = int(values["Degree"]), bool(values["KeepTriangles"])
     check_cad_memory(len(triangles))     # before the work, as run_convert does
 
@@ -322,7 +352,24 @@ def build(obj):
         "MaxDeviation": float(report["max_vertex_distance"]),
         "Status": "OK",
     }
+    res.shape.Placement = source.Placement    # built in the mesh's own coordinates
     return res.shape, results, res.face_patch
+
+
+def source_arrays(source):
+    """(vertices, triangles) of a Mesh::Feature in its own coordinates, its Placement not applied.
+
+    The vertices are the exact ones the QuadPatch importer kept (float64)
+    while they still match the mesh, else the mesh's float32 points.  Why
+    its own coordinates: far from the origin only they carry every digit
+    (the Placement holds the offset in double precision), and the shape,
+    given the mesh's Placement, lands exactly where the mesh is.
+    """
+    from .meshio import mesh_to_arrays
+    from .exactmesh import exact_local_vertices, local_mesh
+    vertices, triangles = mesh_to_arrays(local_mesh(source))
+    exact = exact_local_vertices(source, vertices)
+    return (vertices if exact is None else exact), triangles
 
 
 def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):

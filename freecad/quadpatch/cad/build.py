@@ -14,7 +14,7 @@ from typing import Callable, Dict, List, Optional
 import numpy as np
 
 from ..core import pipeline
-from ..core.model import Decomposition, MeshError
+from ..core.model import Decomposition, MeshError, plain_number
 from ..fcenv import load_part
 from .topology import Assembly, assemble
 
@@ -30,20 +30,24 @@ MAX_EDGE_CHECKS = 5_000
 #: Peak memory per input triangle of a whole conversion (decompose + build_shape
 #: + STEP), with a margin: measured 2.4 GB for 1,000,000 triangles and
 #: 14.0 GB for 5,000,000 (2.8 kB each; the 270 MB of the 69k-triangle bunny
-#: are mostly FreeCAD's own fixed cost).  A mesh that would need more than 80 % of the available memory
-#: is refused up front (core.pipeline.check_memory) instead of swapping the
+#: are mostly FreeCAD's own fixed cost).  A mesh that would need more than the
+#: available memory (this budget, margin included, against
+#: core.pipeline.available_memory) is refused up front instead of swapping the
 #: machine to a halt or being killed by the kernel hours later.
-CAD_BYTES_PER_TRIANGLE = 3200
+CAD_BYTES_PER_TRIANGLE = 4000
 
 
-def check_cad_memory(ntri: int) -> None:
+def check_cad_memory(ntri: int, counted: str = "the mesh has") -> None:
     """Refuse up front (MeshError) a mesh whose conversion would exhaust the machine.
 
     Callers that decompose first check here before decomposing and pass
     ``memory_guard=False`` to build_shape: checked after it, the
-    decomposition's own memory would count against the mesh.
+    decomposition's own memory would count against the mesh.  ``ntri`` may
+    be a file's announced count, before the file is read (``counted`` then
+    says so).
     """
-    pipeline.check_memory(ntri, bytes_per_triangle=CAD_BYTES_PER_TRIANGLE, what="converting it to CAD surfaces")
+    pipeline.check_memory(ntri, bytes_per_triangle=CAD_BYTES_PER_TRIANGLE, what="converting it to CAD surfaces",
+                          counted=counted)
 
 
 @dataclass
@@ -142,6 +146,32 @@ def _volume_error(asm: Assembly):
     return abs(asm.volume - asm.mesh_volume) / asm.mesh_volume
 
 
+def _nonmanifold_warning(asm: Assembly, shells: int) -> List[str]:
+    """The report's sentence for a mesh with edges of three or more faces (else nothing).
+
+    Such a mesh is not one manifold surface, so it is written as manifold
+    pieces split along those edges (topology._split_nonmanifold); the user
+    should know that the file holds several shells and why.
+    """
+    if not asm.nonmanifold_segments:
+        return []
+    n = asm.nonmanifold_mesh_edges
+    return [f"the mesh has {n} edge{'s' if n != 1 else ''} shared by more than two faces (non-manifold); written as "
+            f"{shells} separate shell{'s' if shells != 1 else ''}, split along {'them' if n != 1 else 'it'}"]
+
+
+#: The surface degrees assemble builds: bilinear or bicubic faces.
+DEGREES = (1, 3)
+
+
+def _checked_degree(degree):
+    """``degree`` as a plain int if it is 1 or 3 (numpy integers too), else MeshError naming it."""
+    value = plain_number(degree, whole=True)
+    if value not in DEGREES:
+        raise MeshError(f"degree must be 1 or 3, got {degree!r}")
+    return value
+
+
 def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 progress: Optional[Callable[[str, float], None]] = None,
                 check: bool = True, fit_volume: bool = True, memory_guard: bool = True) -> BuildResult:
@@ -165,7 +195,11 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     report keys: faces, patches, triangle_faces, skipped_triangles (degenerate
     leftovers, which leave a slit), segments (BRep edges), free_edges /
     free_mesh_edges (BRep edges / mesh edges used by one face only),
-    nonmanifold_edges, inconsistent_edges (orientation conflicts: a
+    nonmanifold_edges / nonmanifold_mesh_edges (segments / mesh edges of three
+    or more faces: the shells are split along them, so that every shell is
+    manifold and a STEP reader takes the file as written; see
+    topology._split_nonmanifold), warnings (one sentence when the mesh was
+    split so), inconsistent_edges (orientation conflicts: a
     non-orientable input), reoriented_faces, shells, solids, closed, valid,
     max_vertex_distance and vertex_samples, max_gap and gap_samples (both
     measured by OpenCASCADE on the built shape), volume (exact quadrature of
@@ -183,6 +217,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
 
     if not isinstance(decomposition, Decomposition):
         raise MeshError("build_shape needs a Decomposition from freecad.quadpatch.core.decompose")
+    degree = _checked_degree(degree)
     if memory_guard:
         check_cad_memory(len(decomposition.triangles))
     seconds = {}
@@ -221,6 +256,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
         "free_edges": asm.free_segments,
         "free_mesh_edges": asm.free_mesh_edges,
         "nonmanifold_edges": asm.nonmanifold_segments,
+        "nonmanifold_mesh_edges": asm.nonmanifold_mesh_edges,
         "inconsistent_edges": asm.inconsistent_segments,
         "reoriented_faces": asm.reoriented_faces,
         "mesh_volume": asm.mesh_volume,
@@ -237,6 +273,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     shells = shape.Shells
     report["shells"] = len(shells)
     report["solids"] = len(shape.Solids)
+    report["warnings"] = _nonmanifold_warning(asm, len(shells))
     report["closed"] = bool(shells) and all(s.isClosed() for s in shells) and all(c["closed"] for c in asm.components)
     # OpenCASCADE's Volume integrates each face with a fixed number of Gauss
     # points, not per span, and is off by percents on many-span faces; the

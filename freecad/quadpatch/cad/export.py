@@ -1,7 +1,10 @@
 """STEP and IGES files written by OpenCASCADE, atomically.
 
-Each writer goes to a temporary file in the target folder and is renamed over
-the target only when complete, so a failure never leaves a partial file.
+``export_step``/``export_iges`` write one file all or nothing (a temporary
+in the target folder, renamed over the target only when complete; see
+:mod:`freecad.quadpatch.atomic`).  ``write_step``/``write_iges`` are the bare
+writers, for a caller that stages several outputs in one
+:class:`~freecad.quadpatch.atomic.Outputs` transaction (run_convert).
 STEP is written without pcurves (``write.surfacecurve.mode`` 0): our pcurves
 are exact iso-lines that any reader recomputes, and leaving them out makes the
 file about a fifth smaller and faster to write.
@@ -14,13 +17,9 @@ from ..atomic import atomic_write
 from ..fcenv import load_freecad, load_part
 
 
-def occ_write(path, write, suffix):
-    """Call ``write(tmp_path)`` (an OpenCASCADE writer) and rename tmp_path to ``path``.
-
-    OpenCASCADE reports some failures only by writing nothing, so an empty
-    result is an error.  See :func:`freecad.quadpatch.atomic.atomic_write`.
-    """
-    return atomic_write(path, write, suffix, empty_message=f"OpenCASCADE wrote nothing for {os.fspath(path)}")
+def nothing_written(path):
+    """The error for an empty result: OpenCASCADE reports some failures only by writing nothing."""
+    return f"OpenCASCADE wrote nothing for {os.fspath(path)}"
 
 
 def _set_static(name, value):
@@ -32,21 +31,31 @@ def _set_static(name, value):
     return True
 
 
-def export_step(shape, path, pcurves=False):
-    """Write ``shape`` as a STEP AP214 file at ``path`` (atomically); returns the path."""
+def write_step(shape, path, pcurves=False):
+    """Write ``shape`` as STEP AP214 straight to ``path`` (no temporary; see export_step)."""
     FreeCAD = load_freecad()
     load_part()
     restore = FreeCAD.ParamGet("User parameter:BaseApp/Preferences/Mod/Part/General").GetInt(
         "WriteSurfaceCurveMode", 1)
     changed = _set_static("write.surfacecurve.mode", 1 if pcurves else 0)
     try:
-        return occ_write(path, shape.exportStep, ".step")
+        shape.exportStep(os.fspath(path))
     finally:
         if changed:
             _set_static("write.surfacecurve.mode", 1 if restore else 0)
 
 
+def write_iges(shape, path):
+    """Write ``shape`` as IGES (BRep faces) straight to ``path`` (no temporary; see export_iges)."""
+    load_part()
+    shape.exportIges(os.fspath(path))
+
+
+def export_step(shape, path, pcurves=False):
+    """Write ``shape`` as a STEP AP214 file at ``path`` (atomically); returns the path."""
+    return atomic_write(path, lambda p: write_step(shape, p, pcurves), ".step", nothing_written(path))
+
+
 def export_iges(shape, path):
     """Write ``shape`` as an IGES file (BRep faces) at ``path`` (atomically); returns the path."""
-    load_part()
-    return occ_write(path, shape.exportIges, ".igs")
+    return atomic_write(path, lambda p: write_iges(shape, p), ".igs", nothing_written(path))

@@ -9,11 +9,15 @@ mesh-edge curves of :mod:`edgecurves` strung together) and, for every face
 using it, one exact pcurve: an iso-line of the patch surface (the surface's
 boundary is made of the very same Bezier pieces) or a line in a triangle's
 plane.  A T-junction is just a break vertex in the middle of a long patch side.
+A segment of three or more faces (a non-manifold mesh) is split among several
+BRep edges on its one curve, so that every shell written is manifold
+(:func:`_split_nonmanifold`).
 
 numpy + Python only: this module never imports FreeCAD.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Dict, List
 
@@ -50,6 +54,7 @@ class Assembly:
     volume: float = 0.0               # exact (quadrature) volume enclosed by the closed components' faces
     pole_quantum: float = 0.0         # 3D poles were rounded to multiples of this (0: exact)
     coarse_quantum: float = 0.0       # ... and the patch poles no vertex rests on to this (netround)
+    nonmanifold_mesh_edges: int = 0   # mesh edges of three or more faces (where the shells are split)
 
 
 class _UnionFind:
@@ -235,6 +240,217 @@ def _pieces(flat_a, flat_b, flat_e, starts, is_break, n_edges):
     return sid[ps], p_seg, same, q[ps], q[pe - 1] + 1, all_v, all_e, k
 
 
+#: Two loose faces at a non-manifold edge are joined across it only when they are each
+#: other's flattest continuation by at least this much (radians) over any other face there.
+FLATTEST_MARGIN = math.radians(15.0)
+
+
+class _EdgeFan:
+    """Which way each face leaves a segment: for pairing faces at a non-manifold segment.
+
+    Measured on the segment's first mesh edge, from the triangle of the face
+    that has it.  Its tables are made on the first question only, so a
+    manifold mesh (no question) pays nothing.
+    """
+
+    def __init__(self, V, T, patch_triangles, tri_faces, seg_v, seg_k):
+        self.V, self.T = V, T
+        self._source = (patch_triangles, tri_faces, seg_v, seg_k)
+        self.face_of_tri = None
+
+    def _tables(self):
+        patch_triangles, tri_faces, seg_v, seg_k = self._source
+        self.face_of_tri = np.full(len(self.T), -1, np.int64)
+        for f, t in enumerate(patch_triangles):
+            self.face_of_tri[np.asarray(t, dtype=np.int64)] = f
+        self.face_of_tri[tri_faces] = len(patch_triangles) + np.arange(len(tri_faces))
+        first = np.concatenate([[0], np.cumsum(np.asarray(seg_k) + 1)[:-1]]).astype(np.int64)
+        self.a, self.b = seg_v[first], seg_v[first + 1]
+        flat = self.T.ravel()
+        self.order = np.argsort(flat, kind="stable")
+        self.starts = np.searchsorted(flat[self.order], np.arange(len(self.V) + 1))
+
+    def directions(self, seg, faces):
+        """Unit vectors (len(faces), 3) from the segment's first edge into each face, across the edge."""
+        if self.face_of_tri is None:
+            self._tables()
+        a, b = int(self.a[seg]), int(self.b[seg])
+        at_a = self.order[self.starts[a]:self.starts[a + 1]] // 3
+        on_edge = at_a[(self.T[at_a] == b).any(1)]
+        t = self.V[b] - self.V[a]
+        t /= np.linalg.norm(t)
+        out = np.zeros((len(faces), 3))
+        for i, f in enumerate(faces):
+            tri = on_edge[self.face_of_tri[on_edge] == f]
+            if len(tri):
+                c = self.T[tri[0]][(self.T[tri[0]] != a) & (self.T[tri[0]] != b)]
+                w = self.V[c[0]] - self.V[a] if len(c) else np.zeros(3)
+                w = w - (w @ t) * t
+                out[i] = w / max(float(np.linalg.norm(w)), 1e-300)
+        return out
+
+
+def _flattest_pairs(dirs):
+    """Pairs (i, j) of directions that are each other's clear flattest continuation.
+
+    i and j pair when their directions are the most nearly opposite of all
+    for both of them, by FLATTEST_MARGIN: a surface running on past a fin or
+    a wall is joined again, while three sheets at 120 degrees (no clear
+    continuation) stay apart.  A zero direction (no triangle found) pairs with nothing.
+    """
+    n = len(dirs)
+    ang = np.arccos(np.clip(dirs @ dirs.T, -1.0, 1.0))
+    ok = np.linalg.norm(dirs, axis=1) > 0.5
+    np.fill_diagonal(ang, -1.0)
+    pairs = []
+    for i in range(n):
+        j = int(np.argmax(ang[i]))
+        if j <= i or not (ok[i] and ok[j]) or int(np.argmax(ang[j])) != i:
+            continue
+        rest = [ang[i, k] for k in range(n) if k not in (i, j)] + [ang[j, k] for k in range(n) if k not in (i, j)]
+        if not rest or ang[i, j] >= max(rest) + FLATTEST_MARGIN:
+            pairs.append((i, j))
+    return pairs
+
+
+def _split_nonmanifold(seg_uses, n_faces, fan):
+    """How the uses of each segment run by three or more faces are shared out among BRep edges.
+
+    Why: no shell may hold an edge of three or more faces.  OpenCASCADE takes
+    such a shell in memory and calls it valid, but its STEP reader
+    (ShapeFix_Shell) splits it into manifold shells of its own choosing on
+    reading back: three sheets on one line came back as 3 shells, a cell
+    complex of four cubes as 5, a fin on fandisk as one shell of 10 of its
+    253 faces.  So the faces are first joined into manifold pieces over the
+    segments used exactly twice; a non-manifold segment then gives every
+    piece its own BRep edge on the same curve and vertices: a piece that runs
+    it twice is joined along it (a seam if it is one face), and a piece that
+    runs it three or more times gets a free edge per use (pairing those would
+    need the faces' order around the edge; the piece is then reported open,
+    which it is).  The pieces that run it once (loose) are joined in pairs
+    that clearly continue each other (_flattest_pairs; ``fan`` an _EdgeFan):
+    a closed body with a fin or an inner wall stays a closed body (a solid)
+    and the fin or wall is a sheet of its own; the rest keep a free edge.
+    Pairs are decided segment by segment from the manifold pieces alone, so
+    the result does not depend on the order of the segments.
+
+    Returns {segment: [[use index, ...] per BRep edge]} for the non-manifold
+    segments only; every other segment is one BRep edge of all its uses.
+    """
+    uf = _UnionFind(n_faces)
+    for uses in seg_uses:
+        if len(uses) == 2:
+            uf.union(uses[0][0], uses[1][0])
+    split: Dict[int, list] = {}
+    for seg, uses in enumerate(seg_uses):
+        if len(uses) <= 2:
+            continue
+        by_piece: Dict[int, list] = {}
+        for k, use in enumerate(uses):
+            by_piece.setdefault(uf.find(use[0]), []).append(k)
+        edges_of = []
+        for ks in by_piece.values():
+            if len(ks) == 2:
+                edges_of.append(ks)
+            elif len(ks) > 2:
+                edges_of.extend([k] for k in ks)
+        loose = [ks[0] for ks in by_piece.values() if len(ks) == 1]
+        paired = set()
+        if len(loose) >= 2:
+            for i, j in _flattest_pairs(fan.directions(seg, [uses[k][0] for k in loose])):
+                edges_of.append([loose[i], loose[j]])
+                paired.update((i, j))
+        edges_of.extend([k] for i, k in enumerate(loose) if i not in paired)
+        split[seg] = edges_of
+    return split
+
+
+def _brep_edges(seg_uses, split):
+    """(segment, its uses that share one BRep edge, their indices), every BRep edge in segment order.
+
+    One place for the rule of :func:`_split_nonmanifold`, so that orientation,
+    shells, the report's counts and the written edges all follow it.
+    """
+    for seg, uses in enumerate(seg_uses):
+        groups = split.get(seg)
+        if groups is None:
+            yield seg, uses, range(len(uses))
+        else:
+            for ks in groups:
+                yield seg, [uses[k] for k in ks], ks
+
+
+def _propagate_orientation(face_fwd, seg_uses, split):
+    """Turn faces so that every BRep edge of two faces is run in opposite directions by them.
+
+    The triangles' winding is only a first guess (face_fwd, changed in
+    place); this makes it agree across each shared edge whatever the input's
+    winding, component by component from its first face.
+    """
+    n_faces = len(face_fwd)
+    nbrs: List[list] = [[] for _ in range(n_faces)]
+    for _, uses, _ in _brep_edges(seg_uses, split):
+        if len(uses) == 2 and uses[0][0] != uses[1][0]:
+            (fa, sa, _), (fb, sb, _) = uses
+            nbrs[fa].append((fb, sa, sb))
+            nbrs[fb].append((fa, sb, sa))
+    seen = np.zeros(n_faces, bool)
+    for start in range(n_faces):
+        if seen[start]:
+            continue
+        seen[start] = True
+        stack = [start]
+        while stack:
+            fa = stack.pop()
+            for fb, sa, sb in nbrs[fa]:
+                if not seen[fb]:
+                    dir_a = sa if face_fwd[fa] else not sa
+                    face_fwd[fb] = (sb != dir_a)
+                    seen[fb] = True
+                    stack.append(fb)
+
+
+def _shells(seg_uses, split, seg_kl, face_fwd, n_faces):
+    """Faces joined over their BRep edges into shells, and the report's edge counts.
+
+    A shell is closed when each of its BRep edges has two uses.  Counts:
+    free BRep edges and their mesh edges, non-manifold segments and their
+    mesh edges (the mesh edges of three or more faces), and edges run the
+    same way by both their faces (a non-orientable input).
+    Returns (faces per shell, closed per shell, counts dict).
+    """
+    uf = _UnionFind(n_faces)
+    counts = dict(free_segments=0, free_mesh_edges=0, nonmanifold=0, nonmanifold_mesh_edges=0, inconsistent=0)
+    for seg in split:
+        counts["nonmanifold"] += 1
+        counts["nonmanifold_mesh_edges"] += seg_kl[seg]
+    open_at = []
+    for seg, uses, _ in _brep_edges(seg_uses, split):
+        if len(uses) == 1:
+            counts["free_segments"] += 1
+            counts["free_mesh_edges"] += seg_kl[seg]
+        elif len(uses) == 2:
+            (fa, sa, _), (fb, sb, _) = uses
+            if (sa == sb) == (face_fwd[fa] == face_fwd[fb]) and fa != fb:
+                counts["inconsistent"] += 1
+        if len(uses) != 2:
+            open_at.append(uses[0][0])
+        for u in uses[1:]:
+            uf.union(uses[0][0], u[0])
+    comp_of_root: Dict[int, int] = {}
+    comp_faces: List[List[int]] = []
+    for f in range(n_faces):
+        r = uf.find(f)
+        if r not in comp_of_root:
+            comp_of_root[r] = len(comp_faces)
+            comp_faces.append([])
+        comp_faces[comp_of_root[r]].append(f)
+    comp_closed = [True] * len(comp_faces)
+    for f in open_at:
+        comp_closed[comp_of_root[uf.find(f)]] = False
+    return comp_faces, comp_closed, counts
+
+
 def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
              handle_scale: float = 1.0) -> Assembly:
     """Decide the faces, edges and vertices of the result and write them as BRep text."""
@@ -329,8 +545,10 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             pc = ("tri", (side - n_ps) % 3, same)
         else:
             pc = ("uv", (float(ox), float(oy)), (float(dx), float(dy)))
+        face_uses[f].append((seg, same, len(seg_uses[seg])))
         seg_uses[seg].append((f, same, pc))
-        face_uses[f].append((seg, same))
+    split = _split_nonmanifold(seg_uses, n_faces, _EdgeFan(
+        V, T, [p.triangles for p in patches], tri_faces, all_v, seg_k))
 
     # ---- patch face orientation from the mesh's own triangles -------------
     face_fwd = np.ones(n_faces, bool)
@@ -364,56 +582,12 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     # whatever the input's winding; a closed component is finally turned
     # outwards by the sign of the volume it encloses.
     tri_guess = face_fwd.copy()
-    nbrs: List[list] = [[] for _ in range(n_faces)]
-    for uses in seg_uses:
-        if len(uses) == 2 and uses[0][0] != uses[1][0]:
-            (fa, sa, _), (fb, sb, _) = uses
-            nbrs[fa].append((fb, sa, sb))
-            nbrs[fb].append((fa, sb, sa))
-    seen = np.zeros(n_faces, bool)
-    for start in range(n_faces):
-        if seen[start]:
-            continue
-        seen[start] = True
-        stack = [start]
-        while stack:
-            fa = stack.pop()
-            for fb, sa, sb in nbrs[fa]:
-                if not seen[fb]:
-                    dir_a = sa if face_fwd[fa] else not sa
-                    face_fwd[fb] = (sb != dir_a)
-                    seen[fb] = True
-                    stack.append(fb)
+    _propagate_orientation(face_fwd, seg_uses, split)
     reoriented = int(np.count_nonzero(face_fwd != tri_guess))
 
     # ---- components -----------------------------------------------------
     seg_kl = seg_k.tolist()
-    uf = _UnionFind(n_faces)
-    free_segments = free_mesh_edges = nonmanifold = inconsistent = 0
-    for seg, uses in enumerate(seg_uses):
-        if len(uses) == 1:
-            free_segments += 1
-            free_mesh_edges += seg_kl[seg]
-        elif len(uses) > 2:
-            nonmanifold += 1
-        else:
-            (fa, sa, _), (fb, sb, _) = uses
-            if (sa == sb) == (face_fwd[fa] == face_fwd[fb]) and fa != fb:
-                inconsistent += 1
-        for u in uses[1:]:
-            uf.union(uses[0][0], u[0])
-    roots = [uf.find(f) for f in range(n_faces)]
-    comp_of_root: Dict[int, int] = {}
-    comp_faces: List[List[int]] = []
-    for f, r in enumerate(roots):
-        if r not in comp_of_root:
-            comp_of_root[r] = len(comp_faces)
-            comp_faces.append([])
-        comp_faces[comp_of_root[r]].append(f)
-    comp_closed = [True] * len(comp_faces)
-    for seg, uses in enumerate(seg_uses):
-        if len(uses) != 2:
-            comp_closed[comp_of_root[roots[uses[0][0]]]] = False
+    comp_faces, comp_closed, counts = _shells(seg_uses, split, seg_kl, face_fwd, n_faces)
 
     # ---- write the BRep text ------------------------------------------
     tol = brep_tolerance(V)
@@ -523,7 +697,6 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     rank = np.empty(len(uniq), np.int64)
     rank[by_use] = np.arange(len(uniq))
     vh = [handles[i] for i in rank[which].tolist()]
-    edge_handle = []
 
     def pcurve(seg, f, pc):
         if pc[0] == "uv":
@@ -537,8 +710,8 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         uv[:, 1] = rel @ tri_Y[t]
         return bt.bspline_curve2d(seg_deg[seg], uv, range(kl[seg] + 1), seg_mults[seg])
 
-    for seg in range(n_seg):
-        uses = seg_uses[seg]
+    use_edge = [[None] * len(uses) for uses in seg_uses]    # BRep edge of each use of each segment
+    for seg, uses, ks in _brep_edges(seg_uses, split):
         if len(uses) == 2 and uses[0][0] != uses[1][0]:      # the usual case: two faces
             (fa, _, pa_), (fb, _, pb_) = uses
             pcs = [(pcurve(seg, fa, pa_), surf_of_face[fa]), (pcurve(seg, fb, pb_), surf_of_face[fb])]
@@ -554,11 +727,13 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
                     seams.append((ids[0], ids[1], surf_of_face[f]))
                 else:
                     pcs.extend((i, surf_of_face[f]) for i in ids)
-        edge_handle.append(bt.edge(first_curve + seg, 0.0, float(kl[seg]), vh[2 * seg], vh[2 * seg + 1], pcs, seams))
+        handle = bt.edge(first_curve + seg, 0.0, float(kl[seg]), vh[2 * seg], vh[2 * seg + 1], pcs, seams)
+        for k in ks:
+            use_edge[seg][k] = handle
 
     face_handle = []
     for f in range(n_faces):
-        w = bt.wire([(edge_handle[seg], same) for seg, same in face_uses[f]])
+        w = bt.wire([(use_edge[seg][k], same) for seg, same, k in face_uses[f]])
         face_handle.append(bt.face(surf_of_face[f], w))
 
     comps = []
@@ -591,9 +766,10 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     mesh_volume = float(sum(c["mesh_volume"] for c in comps if c["closed"]))
     return Assembly(
         text=text, face_patch=face_patch, face_triangle=face_triangle, nets=nets, edges=edges,
-        components=comps, segments=n_seg, free_segments=free_segments,
-        free_mesh_edges=free_mesh_edges, nonmanifold_segments=nonmanifold,
-        inconsistent_segments=inconsistent, reoriented_faces=reoriented, mesh_volume=mesh_volume, bbox_diagonal=diag,
+        components=comps, segments=n_seg, free_segments=counts["free_segments"],
+        free_mesh_edges=counts["free_mesh_edges"], nonmanifold_segments=counts["nonmanifold"],
+        nonmanifold_mesh_edges=counts["nonmanifold_mesh_edges"],
+        inconsistent_segments=counts["inconsistent"], reoriented_faces=reoriented, mesh_volume=mesh_volume, bbox_diagonal=diag,
         skipped_triangles=skipped, volume=total_volume, pole_quantum=bt.quantum,
         coarse_quantum=coarse,
     )

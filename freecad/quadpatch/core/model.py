@@ -7,8 +7,10 @@ knowing how it was computed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, asdict
-from typing import Dict, List, Tuple
+import numbers
+import reprlib
+from dataclasses import dataclass, field, fields, asdict
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -22,6 +24,49 @@ class MeshError(ValueError):
 
 
 METHODS = ("paper", "improved")
+
+
+def shown(value) -> str:
+    """A short, one-line repr of a caller's value for an error message.
+
+    Why: a message must stay one sentence even when the bad value is a big
+    array or a long string.
+    """
+    return " ".join(reprlib.repr(value).split())
+
+
+def plain_number(value, whole=False):
+    """``value`` as a Python float (an int if ``whole``), or None if it is not a finite real number.
+
+    numpy scalars (np.float32, np.int64, ...) are numbers; bools are not,
+    although Python counts them as ints, because a flag given where a number
+    is expected is a mistake, not a 0 or 1.  The result is a plain Python
+    value so that reports (JSON, repr) do not depend on where it came from.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    if whole and isinstance(value, numbers.Integral):
+        return int(value)
+    try:
+        number = float(value)
+    except (ArithmeticError, TypeError, ValueError):    # e.g. an int too big for a float
+        return None
+    if not math.isfinite(number):
+        return None
+    if whole:
+        return int(number) if number == int(number) else None
+    return number
+
+
+def plain_flag(value) -> Optional[bool]:
+    """``value`` as a Python bool if it is a bool (numpy's np.bool_ too), else None.
+
+    Why strict: 0, 1 or the string "false" given for a yes/no option is more
+    likely a mistake than a choice, and "false" would read as True.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    return None
 
 
 @dataclass(frozen=True)
@@ -60,27 +105,50 @@ class Params:
     method: str = "improved"
 
     def validated(self) -> "Params":
-        for name in ("q_max", "phi_min", "leftover_price", "phi_floor"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise MeshError(f"parameter {name} must be a finite number, got {value!r}")
-        if self.q_max < 0:
-            raise MeshError(f"parameter q_max must be >= 0, got {self.q_max}")
-        for name in ("phi_min", "phi_floor"):
-            if not 0 <= getattr(self, name) <= 2 * math.pi:
-                raise MeshError(f"parameter {name} must be between 0 and 2*pi, got {getattr(self, name)}")
-        if self.leftover_price <= 0:
-            raise MeshError(f"parameter leftover_price must be > 0, got {self.leftover_price}")
-        for name in ("min_polygon_quads", "min_patch_quads"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value or value < 1:
-                raise MeshError(f"parameter {name} must be a whole number >= 1, got {value!r}")
-        if self.method not in METHODS:
-            raise MeshError(f"parameter method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        return self
+        """A copy holding plain Python values, each checked; MeshError naming the first bad one.
+
+        Why a copy in plain types: np.float32(1.5) and 1.5 must give the same
+        decomposition and a byte-identical JSON report.
+        """
+        clean = {name: _checked(name, getattr(self, name)) for name in PARAM_NAMES}
+        return Params(**clean)
 
     def to_dict(self) -> Dict:
         return asdict(self)
+
+
+PARAM_NAMES = tuple(f.name for f in fields(Params))
+_RANGES = {                   # number parameter -> (test, the range in words)
+    "q_max": (lambda x: x >= 0, ">= 0"),
+    "phi_min": (lambda x: 0 <= x <= 2 * math.pi, "between 0 and 2*pi"),
+    "phi_floor": (lambda x: 0 <= x <= 2 * math.pi, "between 0 and 2*pi"),
+    "leftover_price": (lambda x: x > 0, "> 0"),
+}
+
+
+def _checked(name, value):
+    """One Params field as a plain Python value, or MeshError saying what it must be."""
+    if name == "periodic":
+        flag = plain_flag(value)
+        if flag is None:
+            raise MeshError(f"parameter periodic must be True or False, got {shown(value)}")
+        return flag
+    if name == "method":
+        if not isinstance(value, str) or value not in METHODS:
+            raise MeshError(f"parameter method must be one of {', '.join(METHODS)}, got {shown(value)}")
+        return str(value)
+    if name in _RANGES:
+        number = plain_number(value)
+        if number is None:
+            raise MeshError(f"parameter {name} must be a finite number, got {shown(value)}")
+        in_range, words = _RANGES[name]
+        if not in_range(number):
+            raise MeshError(f"parameter {name} must be {words}, got {number!r}")
+        return number
+    count = plain_number(value, whole=True)          # min_polygon_quads, min_patch_quads
+    if count is None or count < 1:
+        raise MeshError(f"parameter {name} must be a whole number >= 1, got {shown(value)}")
+    return count
 
 
 @dataclass

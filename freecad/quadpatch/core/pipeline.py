@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import gc
+import os
 import time
-from dataclasses import replace
+from collections.abc import Mapping
 from typing import Callable, Optional
 
 import numpy as np
@@ -14,7 +15,7 @@ from .direct import to_patches
 from .floor import meet_paper_coverage
 from .repack import improved_growing
 from .labelling import area_polygons
-from .model import Decomposition, MeshError, Params
+from .model import PARAM_NAMES, Decomposition, MeshError, Params, shown
 from .patches import polygon_patches
 from .quality import candidate_quads
 from .topology import build_topology, check_input
@@ -23,38 +24,158 @@ Progress = Optional[Callable[[str, float], None]]
 
 
 def make_params(params=None, **overrides) -> Params:
+    """Checked Params from a Params, a dict or None, with keyword overrides on top.
+
+    Anything wrong -- an unknown name, a value of the wrong kind or out of
+    range -- raises MeshError naming the parameter, never TypeError, so that
+    a caller catches one exception for every bad input.
+    """
     if params is None:
-        params = Params()
-    elif isinstance(params, dict):
-        params = Params(**params)
-    elif not isinstance(params, Params):
+        values = {}
+    elif isinstance(params, Params):
+        values = params.to_dict()
+    elif isinstance(params, Mapping):
+        values = dict(params)
+    else:
         raise MeshError(f"params must be a Params or a dict, got {type(params).__name__}")
-    if overrides:
-        try:
-            params = replace(params, **overrides)
-        except TypeError as exc:
-            raise MeshError(f"unknown parameter: {exc}") from None
-    return params.validated()
+    values.update(overrides)
+    unknown = [key for key in values if key not in PARAM_NAMES]
+    if unknown:
+        raise MeshError(f"unknown parameter {shown(unknown[0])}; the parameters are {', '.join(PARAM_NAMES)}")
+    return Params(**values).validated()
 
 
-# Peak memory of the core per input triangle, measured by the benchmark
-# (1,000,000 triangles: 1.3 GB), with a margin.
-BYTES_PER_TRIANGLE = 1600
+# Peak memory of the core per input triangle, with its margin: measured by the
+# benchmark at 1.3 kB (1,000,000 triangles: 1.3 GB).  The guard compares this
+# budget directly with the available memory (no further factor), so that its
+# message adds up.
+BYTES_PER_TRIANGLE = 2000
+
+#: A cgroup limit at or above this is no limit (cgroup v1 writes 2**63 - 4096).
+_NO_LIMIT = 1 << 60
 
 
-def available_memory():
-    """Bytes the system can still give us (Linux MemAvailable), or None."""
+def _read_text(path):
+    """A /proc or /sys file's text, or "" where it is absent (another system, no cgroup, no permission)."""
     try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+        with open(path) as f:
+            return f.read()
     except OSError:
-        pass
+        return ""
+
+
+def _limit(value):
+    """``value``, or None where it means "no limit"."""
+    return value if value is not None and value < _NO_LIMIT else None
+
+
+def _field_bytes(path, key, scale=1):
+    """The number after ``key`` in a ``key value`` file (/proc/meminfo, memory.stat) times ``scale``, or None."""
+    for line in _read_text(path).splitlines():
+        parts = line.replace(":", " ").split()
+        if len(parts) >= 2 and parts[0] == key and parts[1].isdigit():
+            return int(parts[1]) * scale
     return None
 
 
+def _file_bytes(path):
+    """The number in a one-number file (memory.max, memory.limit_in_bytes), or None ('max', absent, no limit)."""
+    text = _read_text(path).strip()
+    return _limit(int(text)) if text.isdigit() else None
+
+
+def _least(values):
+    """The least of the values that are known (not None), or None."""
+    known = [v for v in values if v is not None]
+    return min(known) if known else None
+
+
+def _cgroup_folders():
+    """(version, folder, mount point) of this process's memory cgroups (v2 and v1) as mounted here.
+
+    /proc/self/cgroup gives the path from the hierarchy's root; a container
+    that mounts only its own cgroup shows it at the mount point itself.
+    """
+    paths = {}
+    for line in _read_text("/proc/self/cgroup").splitlines():
+        hid, controllers, path = (line.split(":", 2) + ["", ""])[:3]
+        if hid == "0":
+            paths[2] = path
+        elif "memory" in controllers.split(","):
+            paths[1] = path
+    found = []
+    for line in _read_text("/proc/self/mountinfo").splitlines():
+        parts = line.split()
+        rest = parts[parts.index("-") + 1:] if "-" in parts else [""]
+        version = {"cgroup2": 2, "cgroup": 1 if "memory" in rest[-1].split(",") else 0}.get(rest[0], 0)
+        if version in paths:
+            root, mount = parts[3], parts[4]
+            rel = os.path.relpath(paths[version], root) if paths[version].startswith(root) else "."
+            folder = os.path.normpath(os.path.join(mount, rel))
+            found.append((version, folder if os.path.isdir(folder) else mount, mount))
+    return found
+
+
+def _cgroup_left(limit, used, cache):
+    """What a cgroup limit leaves: the limit minus the usage, less the page cache the kernel can drop."""
+    if limit is None:
+        return None
+    return limit - max(0, (used or 0) - (cache or 0))
+
+
+def _cgroup_v2_left(folder, mount):
+    """The least that this cgroup v2 or any of its ancestors up to the mount leaves (each limit binds)."""
+    lefts = []
+    while True:
+        lefts.append(_cgroup_left(_file_bytes(os.path.join(folder, "memory.max")),
+                                  _file_bytes(os.path.join(folder, "memory.current")),
+                                  _field_bytes(os.path.join(folder, "memory.stat"), "inactive_file")))
+        if len(folder) <= len(mount):
+            return _least(lefts)
+        folder = os.path.dirname(folder)
+
+
+def _cgroup_v1_left(folder):
+    """What a cgroup v1 memory limit leaves (its memory.stat gives the ancestors' least limit too)."""
+    stat_file = os.path.join(folder, "memory.stat")
+    limit = _least([_file_bytes(os.path.join(folder, "memory.limit_in_bytes")),
+                    _limit(_field_bytes(stat_file, "hierarchical_memory_limit"))])
+    return _cgroup_left(limit, _file_bytes(os.path.join(folder, "memory.usage_in_bytes")),
+                        _field_bytes(stat_file, "total_inactive_file"))
+
+
+def _rlimit_left():
+    """What the ulimits leave: RLIMIT_AS minus the address space in use, RLIMIT_DATA minus the data segment."""
+    try:
+        import resource
+    except ImportError:        # not on Windows
+        return None
+    lefts = []
+    for which, key in ((resource.RLIMIT_AS, "VmSize"), (resource.RLIMIT_DATA, "VmData")):
+        soft = resource.getrlimit(which)[0]
+        if soft != resource.RLIM_INFINITY and soft >= 0:
+            lefts.append(soft - (_field_bytes("/proc/self/status", key, 1024) or 0))
+    return _least(lefts)
+
+
+def available_memory():
+    """Bytes this process can still get, or None if nothing is known.
+
+    The least of the machine's MemAvailable, what the process's cgroup
+    limits leave (v2 memory.max and its ancestors', v1 limit_in_bytes) and
+    what its ulimits leave (``ulimit -v``, ``ulimit -d``): in a container or
+    under a ulimit, MemAvailable alone would promise memory the process
+    cannot have, and the kernel would kill it hours into the work.
+    """
+    lefts = [_field_bytes("/proc/meminfo", "MemAvailable", 1024), _rlimit_left()]
+    for version, folder, mount in _cgroup_folders():
+        lefts.append(_cgroup_v2_left(folder, mount) if version == 2 else _cgroup_v1_left(folder))
+    left = _least(lefts)
+    return None if left is None else max(0, left)
+
+
 def _size(nbytes):
+    """A byte count for a message: GiB, MiB or kB with enough digits to tell two figures apart."""
     if nbytes >= 2**30:
         return f"{nbytes / 2**30:.1f} GiB"
     if nbytes >= 2**20:
@@ -62,13 +183,19 @@ def _size(nbytes):
     return f"{nbytes / 2**10:.0f} kB"
 
 
-def check_memory(ntri, bytes_per_triangle=BYTES_PER_TRIANGLE, what="decomposing it"):
-    """Refuse up front a mesh that would exhaust the machine."""
+def check_memory(ntri, bytes_per_triangle=BYTES_PER_TRIANGLE, what="decomposing it", counted="the mesh has"):
+    """Refuse up front (MeshError) a mesh that would exhaust the memory this process can have.
+
+    ``bytes_per_triangle`` is the whole budget, margin included, compared
+    directly with :func:`available_memory`: the message's two figures are
+    the two compared.  ``counted`` says where ``ntri`` comes from (a file's
+    header, before the file is read: "the file announces").
+    """
     free = available_memory()
     need = ntri * bytes_per_triangle
-    if free is not None and need > 0.8 * free:
-        raise MeshError(f"the mesh has {ntri:,} triangles; {what} needs about {_size(need)} of memory "
-                        f"but only {_size(free)} is available")
+    if free is not None and need > free:
+        raise MeshError(f"{counted} {ntri:,} triangles; {what} needs about {_size(need)} of memory; "
+                        f"only {_size(free)} is available")
 
 
 def decompose(vertices, triangles, params=None, progress: Progress = None, **overrides) -> Decomposition:

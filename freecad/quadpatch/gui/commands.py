@@ -6,7 +6,7 @@ import FreeCAD
 import FreeCADGui
 from PySide import QtGui
 
-from .. import feature
+from .. import feature, importer
 from . import icon
 
 QT_TRANSLATE_NOOP = FreeCAD.Qt.QT_TRANSLATE_NOOP
@@ -119,9 +119,60 @@ def export(objs, path):
     return True
 
 
+class ImportExactCommand:
+    """A mesh file read in double precision: FreeCAD's own import ruins parts far from the origin."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("QuadPatch_Import"),
+            "MenuText": QT_TRANSLATE_NOOP("QuadPatch_ImportExact", "Import mesh (exact coordinates)..."),
+            "ToolTip": QT_TRANSLATE_NOOP("QuadPatch_ImportExact",
+                                         "Read an OBJ, STL, PLY or OFF mesh keeping every digit of its coordinates, "
+                                         "for parts far from the origin that FreeCAD's own mesh import would "
+                                         "round to single precision"),
+        }
+
+    def IsActive(self):
+        return True
+
+    def Activated(self):
+        doc = FreeCAD.ActiveDocument
+        start = os.path.dirname(doc.FileName) if doc is not None and doc.FileName else ""
+        path, _ = QtGui.QFileDialog.getOpenFileName(FreeCADGui.getMainWindow(),
+                                                    tr("QuadPatch", "Import mesh (exact coordinates)"), start,
+                                                    importer.FILTER)
+        if path:
+            import_exact(path, doc)
+
+
+def import_exact(path, doc=None):
+    """Add the mesh in ``path`` to ``doc`` (a new document if None) as one undoable step; False if it failed."""
+    title = tr("QuadPatch", "Import mesh (exact coordinates)")
+    made = doc is None
+    if made:
+        doc = FreeCAD.newDocument()
+    doc.openTransaction(title)
+    try:
+        FreeCADGui.doCommand("from freecad.quadpatch import importer")
+        FreeCADGui.doCommand(f"importer.insert({path!r}, {doc.Name!r})")
+    except Exception as err:
+        doc.abortTransaction()
+        if made:
+            FreeCAD.closeDocument(doc.Name)
+        if not isinstance(err, feature.MeshError):
+            raise
+        report_error(title, str(err))
+        return False
+    doc.commitTransaction()
+    FreeCADGui.SendMsgToActiveView("ViewFit")
+    _status(tr("QuadPatch", "QuadPatch: imported {}").format(path))
+    return True
+
+
 def register():
     FreeCADGui.addCommand("QuadPatch_Decompose", DecomposeCommand())
     FreeCADGui.addCommand("QuadPatch_Export", ExportCommand())
+    FreeCADGui.addCommand("QuadPatch_ImportExact", ImportExactCommand())
 
 
-COMMANDS = ["QuadPatch_Decompose", "QuadPatch_Export"]
+COMMANDS = ["QuadPatch_ImportExact", "QuadPatch_Decompose", "QuadPatch_Export"]
