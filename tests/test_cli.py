@@ -284,6 +284,9 @@ HOSTILE_EXPECTED = {          # file -> words of the one error line, or a check 
     "index-zero.obj": "line 5: vertex index 0 (OBJ counts vertices from 1)",
     "index-out-of-range.obj": "line 5: vertex index 9 is out of range",
     "word-coordinate.obj": "line 2: 'abc' is not a number",
+    "nonmanifold-two-tetrahedra-on-one-edge.obj": lambda r: (r["triangle_faces"] == 8 and r["nonmanifold_edges"] == 1
+                                                            and r["shells"] == r["solids"] == 2 and r["closed"]
+                                                            and any("non-manifold" in w for w in r["warnings"])),
     "inf-coordinate.obj": "line 3: 'inf' is not a finite number",
     "nan-coordinate.stl": "line 5: 'nan' is not a finite number",
     "comma-decimal.stl": "line 5: '0,5' is not a number (the decimal separator must be '.')",

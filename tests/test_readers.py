@@ -115,7 +115,7 @@ def test_a_convex_pentagon_is_a_fan_and_counted(tmp_path):
     m = read(tmp_path, "p.obj", "v 0 0 0\nv 2 0 0\nv 3 1 0\nv 1 3 0\nv -1 1 0\nf 1 2 3 4 5\n")
     assert m.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [0, 3, 4]]
     assert m.polygons_triangulated == 1
-    assert m.warnings == ["1 faces with more than 3 corners were split into triangles"]
+    assert m.warnings == ["1 face with more than 3 corners was split into triangles"]
 
 
 def test_a_polygon_without_area_is_fanned_and_said_so(tmp_path):

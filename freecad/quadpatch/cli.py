@@ -163,23 +163,31 @@ def _decompose_summary(mesh, dec, seconds):
             f"{s['seconds_total']:.2f} s (+ {seconds - s['seconds_total']:.2f} s reading)")
 
 
+def _print_warnings(warnings):
+    """Each warning as one stderr line (what the reader or the build wants the user to know)."""
+    for w in warnings:
+        print(f"quadpatch: warning: {w}", file=sys.stderr)
+
+
 def cmd_decompose(args):
     """decompose: the report to --json (if asked for), all or nothing, and one line to stdout."""
     from .cad.convert import check_announced_memory, naming_file
     from .core import decompose
     from .core.pipeline import check_memory
-    from .meshio import read_mesh
+    from .meshio import read_mesh_file
     check_outputs([("the input mesh", args.mesh)], [("--json", args.json)])
     params = _params(args)
     check_announced_memory(args.mesh, check_memory)
     t0 = time.perf_counter()
     _progress("read", 0.0)
-    vertices, triangles = read_mesh(args.mesh)
+    mesh = read_mesh_file(args.mesh)
     with naming_file(args.mesh):
-        dec = decompose(vertices, triangles, params, progress=_progress)
+        dec = decompose(mesh.vertices, mesh.triangles, params, progress=_progress)
+    _print_warnings(mesh.warnings)
     if args.json:
         report = dec.to_dict()
         report["source"] = os.path.abspath(args.mesh)
+        report["warnings"] = list(mesh.warnings)
         if not args.timings:
             report = without_timings(report)
         write_text_atomic(args.json, json.dumps(report, separators=(",", ":"), sort_keys=True))
@@ -195,8 +203,7 @@ def cmd_convert(args):
     report = run_convert(args.mesh, args.output, iges_path=args.iges, json_path=args.json, png_path=args.png,
                          params=_params(args), degree=args.degree, keep_triangles=not args.no_triangles,
                          progress=_progress, timings=args.timings)
-    for w in report.get("warnings", []):
-        print(f"quadpatch: warning: {w}", file=sys.stderr)
+    _print_warnings(report.get("warnings", []))
     _print_summary(summary_line(args.mesh, report))
     return 0
 

@@ -77,34 +77,36 @@ def check_announced_memory(mesh_path, check):
 
 
 def _read(mesh_path, tell, seconds):
-    """The mesh's arrays, refused for memory from its header before reading and from its true count after."""
-    from ..meshio import read_mesh
+    """The mesh file read (meshio.MeshFile), refused for memory from its header before reading and from
+    its true count after."""
+    from ..meshio import read_mesh_file
     from .build import check_cad_memory
     check_announced_memory(mesh_path, check_cad_memory)
     t0 = time.perf_counter()
     tell("read", 0.0)
-    vertices, triangles = read_mesh(mesh_path)
+    mesh = read_mesh_file(mesh_path)
     # Before the decomposition, so that a mesh too big for the CAD stage is
     # refused in seconds rather than after minutes of work.
     with naming_file(mesh_path):
-        check_cad_memory(len(triangles))
+        check_cad_memory(len(mesh.triangles))
     seconds["read"] = time.perf_counter() - t0
     tell("read", 1.0)
-    return vertices, triangles
+    return mesh
 
 
 def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds):
     """(Decomposition, BuildResult) of the mesh file; the seconds of each stage go into ``seconds``."""
     from .build import build_shape
-    vertices, triangles = _read(mesh_path, tell, seconds)
+    mesh = _read(mesh_path, tell, seconds)
     with naming_file(mesh_path):
         t0 = time.perf_counter()
-        dec = decompose(vertices, triangles, params=params, progress=lambda s, f: tell("decompose " + s, f))
+        dec = decompose(mesh.vertices, mesh.triangles, params=params, progress=lambda s, f: tell("decompose " + s, f))
         seconds["decompose"] = time.perf_counter() - t0
         result = build_shape(dec, degree=degree, keep_triangles=keep_triangles, memory_guard=False,
                              progress=lambda s, f: tell("build " + s, f))
     for k, v in result.report["seconds"].items():
         seconds["build_" + k] = v
+    result.report["warnings"] = list(mesh.warnings) + list(result.report.get("warnings", []))
     return dec, result
 
 
@@ -137,7 +139,7 @@ def _stage_cad_files(out, result, mesh_path, paths, tell, seconds):
 
 
 def _warnings(result):
-    """What the user should know about a conversion that succeeded (build_shape's own warnings first)."""
+    """What the user should know about a conversion that succeeded (the reader's and build_shape's first)."""
     warnings = list(result.report.get("warnings", []))
     diag = result.report.get("bbox_diagonal") or 0.0
     if 0.0 < diag < STEP_SMALLEST_DIAGONAL:

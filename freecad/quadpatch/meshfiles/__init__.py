@@ -59,11 +59,17 @@ def load(path, data):
     triangles, split, fanned = triangulate(parsed.vertices, parsed.polygons)
     notes = []
     if split:
-        notes.append(f"{split} faces with more than 3 corners were split into triangles")
+        notes.append(f"{_count(split, 'face')} with more than 3 corners {'was' if split == 1 else 'were'} "
+                     "split into triangles")
     if fanned:
         notes.append(f"{fanned} of them are not simple polygons (they cross or fold onto themselves) "
                      "and were split as fans from their first corner")
     return finish(parsed.vertices, triangles, parsed.format, parsed.single, split, notes)
+
+
+def _count(n, one, many=None):
+    """'1 face', '2 faces': a count with its noun."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
 
 
 def finish(vertices, triangles, fmt, single, split=0, notes=()):
@@ -79,7 +85,8 @@ def finish(vertices, triangles, fmt, single, split=0, notes=()):
     if unused:
         number = np.cumsum(used) - 1
         vertices, triangles = vertices[used], number[triangles]
-        notes.append(f"{unused} vertices that no face uses were left out")
+        notes.append(f"{_count(unused, 'vertex', 'vertices')} that no face uses "
+                     f"{'was' if unused == 1 else 'were'} left out")
     if single:
         notes.extend(filter(None, [float32_warning(vertices, triangles)]))
     return MeshFile(vertices, triangles, file_vertex, fmt, split, unused, single, notes)
