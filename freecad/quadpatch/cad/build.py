@@ -205,7 +205,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     measured by OpenCASCADE on the built shape), volume (exact quadrature of
     the closed components' faces), occ_volume (OpenCASCADE's estimate, rough
     on many-span faces), mesh_volume, volume_error, bbox_diagonal,
-    sewing_fallback (always None: nothing is sewn), pole_quantum (the 3D
+    pole_quantum (the 3D
     poles were rounded to multiples of it to shorten the STEP file; at most
     5e-10 of the diagonal, see breptext.pole_quantum), coarse_pole_quantum
     (the interior patch poles that no vertex rests on alone were rounded to
@@ -261,7 +261,6 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
         "reoriented_faces": asm.reoriented_faces,
         "mesh_volume": asm.mesh_volume,
         "bbox_diagonal": asm.bbox_diagonal,
-        "sewing_fallback": None,
         "pole_quantum": asm.pole_quantum,
         "coarse_pole_quantum": asm.coarse_quantum,
         "max_gap": 0.0,
