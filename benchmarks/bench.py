@@ -57,6 +57,8 @@ def parse_args(argv):
     ap.add_argument("--only", default=None, metavar="NAME,...", help="run only meshes whose name contains one of these")
     ap.add_argument("--repeat", type=int, default=1,
                     help="time each decomposition N times and keep the best (the big meshes run once)")
+    ap.add_argument("--no-reading", dest="reading", action="store_false",
+                    help="leave out the reading tables (fandisk far from the origin, 1M-triangle read times)")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds allowed per job (default 1800)")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write every measurement to this JSON file")
     ap.add_argument("--tables-from", default=None, metavar="JSON",
@@ -265,9 +267,9 @@ def find(results, name_part, method=None, triangles=None):
     return None
 
 
-def targets_table(results, cad, route, interleaved=None):
+def targets_table(results, cad, route, interleaved=None, reading=None):
     interleaved = interleaved or {}
-    table = Table("Targets (issues 2, 3, 5), measured in this run", ["issue", "target", "measured", "result"])
+    table = Table("Targets (issues 2, 3, 5, 14), measured in this run", ["issue", "target", "measured", "result"])
 
     def check(issue, target, measured, passed):
         table.add("#" + issue.replace(", ", ", #"), target, measured, "–" if passed is None else ("pass" if passed else "FAIL"))
@@ -290,6 +292,14 @@ def targets_table(results, cad, route, interleaved=None):
     check("2, 6", "every mesh decomposed without an error", ", ".join(failed) or "no errors", not failed)
     invalid = [f"{r['name']} ({r['method']})" for r in results if "error" not in r and not r.get("valid", True)]
     check("2", "every decomposition valid", ", ".join(invalid) or "all valid", not invalid)
+
+    far = (reading or {}).get("far") or []
+    for fmt in sorted({r["format"] for r in far}):
+        rows = [r for r in far if r["format"] == fmt]
+        at = {r["offset"]: (r["patches"], r["leftover"]) for r in rows}
+        check("14", f"fandisk ({fmt}, every digit) at 1e6 and 1e9 from the origin: the decomposition at 0",
+              ", ".join(f"{o:g}: {p}/{n}" for o, (p, n) in sorted(at.items())),
+              len(set(at.values())) == 1 and all(r["vertex_error"] <= r["double_step"] for r in rows))
 
     bunny_i = find(results, "bunny", "improved", 69_451)
     if bunny_i:
@@ -364,7 +374,8 @@ def main(argv=None):
         got_methods = {r["method"] for r in saved["core"] if "method" in r}
         args.method = "both" if len(got_methods) == 2 else (got_methods.pop() if got_methods else "paper")
         print_tables(args, saved["header"] + f" (tables re-printed from {os.path.basename(args.tables_from)})",
-                     saved["core"], saved["cad"], saved["freecad_route"], saved.get("interleaved", {}))
+                     saved["core"], saved["cad"], saved["freecad_route"], saved.get("interleaved", {}),
+                     saved.get("reading", {}))
         return 0
     sources = mesh_sources(args)
     if not sources:
@@ -401,6 +412,8 @@ def main(argv=None):
             if wants_freecad_route(args, name, triangles_of.get(name)):
                 route[name] = run_job({"kind": "freecad", "name": name, "source": source}, args.timeout)
 
+    reading = run_job({"kind": "reading", "name": "reading"}, args.timeout) if args.reading else {}
+
     header = (f"QuadPatch benchmark, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(started))}, "
               f"{os.cpu_count()} cores, Python {sys.version.split()[0]}"
               + (f", decompose={args.decompose}" if args.decompose else "")
@@ -408,19 +421,24 @@ def main(argv=None):
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"header": header, "core": results, "cad": cad, "freecad_route": route,
-                       "interleaved": interleaved}, fh, indent=1)
-    print_tables(args, header, results, cad, route, interleaved)
+                       "interleaved": interleaved, "reading": reading}, fh, indent=1)
+    print_tables(args, header, results, cad, route, interleaved, reading)
     return 0
 
 
-def print_tables(args, header, results, cad, route, interleaved=None):
+def print_tables(args, header, results, cad, route, interleaved=None, reading=None):
+    from reading import reading_tables
     interleaved = {n: r for n, r in (interleaved or {}).items() if "error" not in r}
     tables = [core_table(results, m) for m in methods(args)]
     if args.method == "both":
         tables.append(comparison_table(results, interleaved))
     if cad:
         tables.append(cad_table(cad, route))
-    tables.append(targets_table(results, cad, route, interleaved))
+    if reading:
+        if "error" in reading:
+            print(f"bench: the reading tables failed: {reading['error']}", file=sys.stderr)
+        tables.extend(reading_tables(reading))
+    tables.append(targets_table(results, cad, route, interleaved, reading))
     print(header)
     print()
     for t in tables:

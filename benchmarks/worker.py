@@ -337,7 +337,13 @@ def run_pair(job, row):
     return row
 
 
-JOBS = {"core": run_core, "pair": run_pair, "freecad": run_freecad_route, "cad": run_cad}
+def run_reading_job(job, row):
+    from reading import run_reading
+    run_reading(job, row)
+
+
+JOBS = {"core": run_core, "pair": run_pair, "freecad": run_freecad_route, "cad": run_cad,
+        "reading": run_reading_job}
 
 
 def main(job_path, result_path):
