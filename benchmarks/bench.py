@@ -59,6 +59,8 @@ def parse_args(argv):
                     help="time each decomposition N times and keep the best (the big meshes run once)")
     ap.add_argument("--no-reading", dest="reading", action="store_false",
                     help="leave out the reading tables (fandisk far from the origin, 1M-triangle read times)")
+    ap.add_argument("--write-readme", action="store_true",
+                    help="also put this run's tables into benchmarks/README.md (its 'Latest run' section)")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds allowed per job (default 1800)")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write every measurement to this JSON file")
     ap.add_argument("--tables-from", default=None, metavar="JSON",
@@ -368,6 +370,8 @@ def targets_table(results, cad, route, interleaved=None, reading=None):
 
 def main(argv=None):
     args = parse_args(argv)
+    args.command_line = "bash tools/run bench " + " ".join(a for a in (sys.argv[1:] if argv is None else argv)
+                                                        if a != "--write-readme")
     if args.tables_from:
         with open(args.tables_from) as fh:
             saved = json.load(fh)
@@ -446,11 +450,31 @@ def print_tables(args, header, results, cad, route, interleaved=None, reading=No
         print()
     print("---- markdown ----")
     print()
-    print(header)
-    print()
-    for t in tables:
-        print(t.markdown())
-        print()
+    markdown = header + "\n\n" + "\n\n".join(t.markdown() for t in tables) + "\n"
+    print(markdown)
+    if getattr(args, "write_readme", False):
+        write_latest_run(markdown, args.command_line)
+
+
+#: The section of benchmarks/README.md that --write-readme replaces (to the end of the file).
+LATEST_RUN = "## Latest run"
+
+
+def write_latest_run(markdown, command_line, path=os.path.join(HERE, "README.md")):
+    """Replace the 'Latest run' section of benchmarks/README.md with this run's tables.
+
+    Why: the figures in that file are always the last full run's, with the
+    command that made them, never hand-copied (and never stale beside it).
+    """
+    with open(path, encoding="utf-8") as fh:
+        text = fh.read()
+    head = text.split(LATEST_RUN)[0].rstrip() + "\n\n" if LATEST_RUN in text else text.rstrip() + "\n\n"
+    body = f"{LATEST_RUN}\n\n`{command_line}` ({os.cpu_count()} cores).\n\n{markdown}"
+    tmp = path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(head + body)
+    os.replace(tmp, path)
+    print(f"bench: wrote the tables into {path}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,8 @@ import pytest
 
 import cad_helpers as H
 from freecad.quadpatch.cad.edgecurves import build_mesh_edges
-from freecad.quadpatch.cad.patchsurface import evaluate_net, net_flux_volume, patch_net
+from cad_reference import evaluate_net, patch_net
+from freecad.quadpatch.cad.patchsurface import net_flux_volume
 from freecad.quadpatch.cad.topology import assemble
 from freecad.quadpatch.core.model import MeshError, Patch
 

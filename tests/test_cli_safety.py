@@ -3,10 +3,13 @@ says every error in one line and guards memory by what the process can really ha
 
 The CLI runs as a user runs it (a subprocess of Debian's python3), as in test_cli.py.
 """
+import array
 import errno
+import fcntl
 import os
 import re
 import resource
+import shutil
 import signal
 import stat
 import subprocess
@@ -28,6 +31,20 @@ def _env():
     env["PYTHONPATH"] = ROOT
     env.pop("QUADPATCH_DEBUG", None)
     return env
+
+
+#: Debian 13's own /usr/lib/python3/dist-packages/freecad/__init__.py prints this line to standard output
+#: whenever it has to find FreeCAD itself, i.e. each time ``python3 -m freecad.quadpatch`` starts, before any
+#: of our code runs.  It is not ours and nothing in the package can stop it; PATH_TO_FREECAD_LIBDIR (set to
+#: that folder) silences it (README).  It is the only thing the tests ignore, and only as the first line.
+DEBIAN13_NOTICE = re.compile(r"PATH_TO_FREECAD_LIBDIR not specified, using default FreeCAD version in \S+\n")
+FREECAD_LIBDIR = "/usr/lib/freecad-python3/lib"      # Debian's, and the default of that notice
+
+
+def our_stdout(res):
+    """The run's standard output without Debian 13's notice (see DEBIAN13_NOTICE)."""
+    notice = DEBIAN13_NOTICE.match(res.stdout)
+    return res.stdout[notice.end():] if notice else res.stdout
 
 
 def run(*args, cwd=None, timeout=300, **kw):
@@ -107,6 +124,30 @@ def test_two_outputs_on_one_path_are_refused(tmp_path, torus_obj, flags):
     assert sorted(os.listdir(tmp_path)) == ["torus.obj"]
 
 
+FS_IMMUTABLE_FL = 0x10
+
+
+def _immutable(path, on):
+    """chattr +i / -i: with chattr where it is installed, else its ioctl (a minimal root, e.g. the Debian 13
+    chroot of tools/run test-freecad1, has no e2fsprogs).  False where the file system refuses."""
+    if shutil.which("chattr"):
+        return subprocess.run(["chattr", "+i" if on else "-i", str(path)], capture_output=True).returncode == 0
+    size = array.array("l").itemsize                      # FS_IOC_GETFLAGS = _IOR('f', 1, long), SETFLAGS _IOW 2
+    get_flags = (2 << 30) | (size << 16) | (ord("f") << 8) | 1
+    set_flags = (1 << 30) | (size << 16) | (ord("f") << 8) | 2
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        flags = array.array("i", [0])                     # the kernel reads and writes an int
+        fcntl.ioctl(fd, get_flags, flags, True)
+        flags[0] = flags[0] | FS_IMMUTABLE_FL if on else flags[0] & ~FS_IMMUTABLE_FL
+        fcntl.ioctl(fd, set_flags, flags, True)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
 @pytest.fixture
 def unwritable_folder(tmp_path):
     """A folder nobody can create files in: mode 0555, or (as root, who ignores modes) immutable."""
@@ -117,12 +158,12 @@ def unwritable_folder(tmp_path):
         yield folder
         folder.chmod(0o755)
         return
-    if subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode != 0:
-        pytest.skip("running as root and chattr +i is not available: no folder is unwritable")
+    if not _immutable(folder, True):
+        pytest.skip("running as root and this file system has no immutable flag: no folder is unwritable")
     try:
         yield folder
     finally:
-        subprocess.run(["chattr", "-i", str(folder)], capture_output=True)
+        _immutable(folder, False)
 
 
 @needs_freecad
@@ -233,9 +274,12 @@ def test_a_full_disk_is_one_line_naming_the_file_and_status_1(tmp_path, torus_ob
 
 
 def test_stdout_on_a_full_disk_is_one_line_and_status_1(torus_stl):
+    # without PATH_TO_FREECAD_LIBDIR, Debian 13's freecad/__init__.py dies printing its notice (DEBIAN13_NOTICE)
+    # into the full stdout, before any of our code runs: set, as the README advises there
+    env = dict(_env(), PATH_TO_FREECAD_LIBDIR=FREECAD_LIBDIR)
     with open("/dev/full", "w") as full:
         res = subprocess.run([sys.executable, "-m", "freecad.quadpatch", "decompose", str(torus_stl)], cwd=ROOT,
-                             env=_env(), stdout=full, stderr=subprocess.PIPE, text=True, timeout=300)
+                             env=env, stdout=full, stderr=subprocess.PIPE, text=True, timeout=300)
     line = one_error(res, status=1)
     assert "standard output" in line and "No space left" in line, line
 
@@ -372,15 +416,22 @@ def test_anything_else_is_refused_at_once_in_one_line(torus_stl, text):
 def test_argument_errors_are_one_line(args):
     res = run(*args)
     line = one_error(res)
-    assert res.stderr.splitlines() == [line] and res.stdout == ""
+    assert res.stderr.splitlines() == [line] and our_stdout(res) == ""
     assert "usage:" not in res.stderr
 
 
 def test_help_still_shows_the_usage():
     for args in (["--help"], ["convert", "--help"]):
         res = run(*args)
-        assert res.returncode == 0 and res.stdout.startswith("usage: python3 -m freecad.quadpatch")
+        assert res.returncode == 0 and our_stdout(res).startswith("usage: python3 -m freecad.quadpatch")
     assert "--iges OUT.igs" in res.stdout
+
+
+def test_path_to_freecad_libdir_leaves_only_our_output():
+    """The README's advice for Debian 13: with the variable set, standard output is ours alone."""
+    res = subprocess.run([sys.executable, "-m", "freecad.quadpatch", "--help"], cwd=ROOT, capture_output=True,
+                         env=dict(_env(), PATH_TO_FREECAD_LIBDIR=FREECAD_LIBDIR), text=True, timeout=300)
+    assert res.returncode == 0 and res.stdout.startswith("usage: python3 -m freecad.quadpatch"), res.stdout
 
 
 # --- 5. the memory guard -------------------------------------------------------------------------
@@ -457,7 +508,7 @@ def test_a_ulimit_is_seen_by_a_real_process():
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=_env(), capture_output=True, text=True,
                          timeout=120, preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (limit, limit)))
     assert res.returncode == 0, res.stderr
-    assert 0 < int(res.stdout) < limit
+    assert 0 < int(our_stdout(res)) < limit
 
 
 def _lying_header_file(tmp_path, announced):

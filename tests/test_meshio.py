@@ -1,5 +1,6 @@
 """meshio: read_mesh / read_mesh_file keep every file's own digits, merge nothing, and fall back to
 FreeCAD's Mesh module only for formats our readers do not know."""
+import json
 import os
 import subprocess
 import sys
@@ -107,14 +108,50 @@ def test_paths_that_are_not_mesh_files(tmp_path, kind, message):
     assert str(info.value) == f"{path}: {message}"
 
 
+#: Reads an OBJ and an STL with FreeCAD's modules blocked: any import of them raises, and is recorded
+#: (a reader that caught the ImportError and went on would still be seen).  Only what ``import freecad``
+#: itself loaded cannot be blocked: Debian 13's own /usr/lib/python3/dist-packages/freecad/__init__.py
+#: imports FreeCAD, so there the namespace package cannot exist without it.
+NO_FREECAD = """
+import json, sys
+import freecad
+BLOCK = {"FreeCAD", "FreeCADGui", "Mesh", "MeshPart", "Part"} - set(sys.modules)
+tried = []
+
+class Blocker:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in BLOCK:
+            tried.append(name)
+            raise ImportError("blocked by the test: " + name)
+
+sys.meta_path.insert(0, Blocker())
+from freecad.quadpatch.meshio import read_mesh
+counts = [len(read_mesh(p)[1]) for p in sys.argv[1:]]
+print(json.dumps({"counts": counts, "blocked": sorted(BLOCK), "tried": tried,
+                  "freecad_init": getattr(freecad, "__file__", None)}))
+"""
+
+
+def _init_imports_freecad(init):
+    """Whether the ``freecad`` package's own __init__.py (a system one: ours has none) imports FreeCAD."""
+    if not init:
+        return False
+    with open(init, encoding="utf-8") as f:
+        return "import FreeCAD" in f.read()
+
+
 def test_our_formats_need_no_freecad(tmp_path):
     meshgen.write_obj(tmp_path / "a.obj", CORNERS, FACES)
     (tmp_path / "a.stl").write_bytes(meshgen.stl_binary(CORNERS, FACES))
-    code = ("import sys; sys.modules['FreeCAD'] = None; sys.modules['Mesh'] = None\n"
-            "from freecad.quadpatch.meshio import read_mesh\n"
-            f"print(len(read_mesh({str(tmp_path / 'a.obj')!r})[1]), len(read_mesh({str(tmp_path / 'a.stl')!r})[1]))")
-    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert res.returncode == 0 and res.stdout.split() == ["4", "4"], res.stderr
+    res = subprocess.run([sys.executable, "-c", NO_FREECAD, str(tmp_path / "a.obj"), str(tmp_path / "a.stl")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    # Debian 13's freecad/__init__.py may print a notice first: the report is the last line
+    report = json.loads(res.stdout.splitlines()[-1])
+    assert report["counts"] == [4, 4] and report["tried"] == [], report
+    assert {"FreeCADGui", "Mesh", "MeshPart", "Part"} <= set(report["blocked"]), report
+    if not _init_imports_freecad(report["freecad_init"]):
+        assert "FreeCAD" in report["blocked"], report
 
 
 @needs_freecad

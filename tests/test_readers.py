@@ -269,8 +269,9 @@ def test_binary_ply_faces_of_mixed_sizes(tmp_path, fmt, order):
 
 def test_ascii_ply_faces_of_mixed_sizes_keep_the_digits(tmp_path):
     V = GRID + [0.1, 1 / 3, 0.7]
-    body = "".join("%r %r %r\n" % tuple(v) for v in V) + "".join(f"{len(f)} " + " ".join(map(str, f)) + "\n"
-                                                              for f in MIXED)
+    # plain floats: numpy 2's repr of an np.float64 is 'np.float64(0.1)', not a number
+    body = "".join("%r %r %r\n" % tuple(v) for v in V.tolist()) + "".join(
+        f"{len(f)} " + " ".join(map(str, f)) + "\n" for f in MIXED)
     m = read(tmp_path, "a.ply", _ply("ascii", [VERTEX.format(8), FACE.format(4)], body.encode()))
     assert m.vertices.tolist() == V.tolist() and m.triangles.tolist() == MIXED_TRIANGLES
     assert (m.format, m.single_precision) == ("ply-ascii", False)
@@ -396,7 +397,7 @@ def test_announced_triangles_of_each_format(tmp_path):
     paths["t.stl"].write_bytes(meshgen.stl_binary(V, T))
     paths["a.stl"].write_bytes(meshgen.stl_ascii(V, T))
     meshgen.write_obj(paths["t.obj"], V, T)
-    body = "".join("%r %r %r\n" % tuple(v) for v in V) + "".join("3 %d %d %d\n" % tuple(t) for t in T)
+    body = "".join("%r %r %r\n" % tuple(v) for v in V.tolist()) + "".join("3 %d %d %d\n" % tuple(t) for t in T)
     paths["t.ply"].write_bytes(_ply("ascii", [VERTEX.format(len(V)), FACE.format(len(T))], body.encode()))
     paths["t.off"].write_text(f"OFF\n# c\n{len(V)} {len(T)} 0\n")
     paths["t.amf"].write_text("<amf/>")

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..core import pipeline
 from ..core.model import Decomposition, MeshError, plain_number
+from ..core.parameters import DEGREES
 from ..fcenv import load_part
 from .topology import Assembly, assemble
 
@@ -28,9 +29,8 @@ MAX_VERTEX_CHECKS = 20_000
 MAX_EDGE_CHECKS = 5_000
 
 #: Peak memory per input triangle of a whole conversion (decompose + build_shape
-#: + STEP), with a margin: measured 2.4 GB for 1,000,000 triangles and
-#: 14.0 GB for 5,000,000 (2.8 kB each; the 270 MB of the 69k-triangle bunny
-#: are mostly FreeCAD's own fixed cost).  A mesh that would need more than the
+#: + STEP), with a margin over what million-triangle meshes need (small meshes
+#: are dominated by FreeCAD's own fixed cost).  A mesh that would need more than the
 #: available memory (this budget, margin included, against
 #: core.pipeline.available_memory) is refused up front instead of swapping the
 #: machine to a halt or being killed by the kernel hours later.
@@ -52,7 +52,27 @@ def check_cad_memory(ntri: int, counted: str = "the mesh has") -> None:
 
 @dataclass
 class BuildResult:
-    """shape: Part.Solid, Part.Shell or Part.Compound; face_patch: patch index per shape face (-1: triangle)."""
+    """shape: Part.Solid, Part.Shell or Part.Compound; face_patch: patch index per shape face (-1: triangle).
+
+    face_triangle: leftover triangle index per shape face (-1: patch).
+    report keys: faces, patches, triangle_faces, skipped_triangles (degenerate
+    leftovers, which leave a slit), segments (BRep edges), free_edges /
+    free_mesh_edges (BRep edges / mesh edges used by one face only),
+    nonmanifold_edges / nonmanifold_mesh_edges (segments / mesh edges of three
+    or more faces: the shells are split along them, so that every shell is
+    manifold and a STEP reader takes the file as written; see
+    topology._split_nonmanifold), warnings (one sentence when the mesh was
+    split so), inconsistent_edges (orientation conflicts: a
+    non-orientable input), reoriented_faces, shells, solids, closed, valid,
+    max_vertex_distance and vertex_samples, max_gap and gap_samples (both
+    measured by OpenCASCADE on the built shape), volume (exact quadrature of
+    the closed components' faces), occ_volume (OpenCASCADE's estimate, rough
+    on many-span faces), mesh_volume, volume_error, bbox_diagonal,
+    pole_quantum (the 3D poles were rounded to multiples of it to shorten
+    the STEP file; see breptext.pole_quantum), coarse_pole_quantum (the
+    interior patch poles that no vertex rests on alone were rounded to this;
+    see netround), degree, handle_scale, seconds per stage.
+    """
 
     shape: object
     face_patch: List[int]
@@ -160,8 +180,6 @@ def _nonmanifold_warning(asm: Assembly, shells: int) -> List[str]:
             f"{shells} separate shell{'s' if shells != 1 else ''}, split along {'them' if n != 1 else 'it'}"]
 
 
-#: The surface degrees assemble builds: bilinear or bicubic faces.
-DEGREES = (1, 3)
 
 
 def _checked_degree(degree):
@@ -170,6 +188,78 @@ def _checked_degree(degree):
     if value not in DEGREES:
         raise MeshError(f"degree must be 1 or 3, got {degree!r}")
     return value
+
+
+def _fitted_assembly(decomposition, degree, keep_triangles, fit_volume):
+    """(Assembly, handle_scale): the assembly, its handles shortened if a closed solid's volume needs it.
+
+    A smooth fit through a coarse mesh's vertices bulges past its flat
+    triangles by about the mesh's own sampling error.  Where that exceeds
+    the volume tolerance, the tangent handles are shortened (volume is close
+    to linear in their length) until the solid holds the mesh's volume.
+    """
+    asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles)
+    scale = 1.0
+    if fit_volume and degree == 3:
+        for _ in range(3):
+            err = _volume_error(asm)
+            if err is None or err <= VOLUME_TOLERANCE:
+                break
+            scale = max(0.0, scale * (1.0 - (err - 0.8 * VOLUME_TOLERANCE) / err))
+            asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles, handle_scale=scale)
+    return asm, scale
+
+
+def _assembly_report(decomposition, asm: Assembly, degree, scale) -> Dict:
+    """The report's entries that the assembly decided (before OpenCASCADE reads it)."""
+    return {
+        "degree": degree,
+        "handle_scale": scale,
+        "patches": len(decomposition.patches),
+        "triangle_faces": sum(1 for p in asm.face_patch if p < 0),
+        "skipped_triangles": len(asm.skipped_triangles),
+        "segments": asm.segments,
+        "free_edges": asm.free_segments,
+        "free_mesh_edges": asm.free_mesh_edges,
+        "nonmanifold_edges": asm.nonmanifold_segments,
+        "nonmanifold_mesh_edges": asm.nonmanifold_mesh_edges,
+        "inconsistent_edges": asm.inconsistent_segments,
+        "reoriented_faces": asm.reoriented_faces,
+        "mesh_volume": asm.mesh_volume,
+        "bbox_diagonal": asm.bbox_diagonal,
+        "pole_quantum": asm.pole_quantum,
+        "coarse_pole_quantum": asm.coarse_quantum,
+        "max_gap": 0.0,
+    }
+
+
+def _measure(report: Dict, shape, asm: Assembly, decomposition, check: bool) -> None:
+    """The report's entries measured on the shape OpenCASCADE read (validity and distances only with check).
+
+    OpenCASCADE's Volume integrates each face with a fixed number of Gauss
+    points, not per span, and is off by percents on many-span faces; the
+    report's volume is the exact per-cell quadrature of the same faces.
+    """
+    faces = shape.Faces
+    report["faces"] = len(faces)
+    shells = shape.Shells
+    report["shells"] = len(shells)
+    report["solids"] = len(shape.Solids)
+    report["warnings"] = _nonmanifold_warning(asm, len(shells))
+    report["closed"] = bool(shells) and all(s.isClosed() for s in shells) and all(c["closed"] for c in asm.components)
+    volume = asm.volume
+    report["volume"] = volume
+    report["occ_volume"] = float(sum(s.Volume for s in shape.Solids)) if (check and shape.Solids) else None
+    mv = asm.mesh_volume
+    report["volume_error"] = abs(volume - mv) / mv if (shape.Solids and mv > 0) else None
+    if check:
+        report["valid"] = bool(shape.isValid())
+        report["max_vertex_distance"], report["vertex_samples"] = _vertex_distance(
+            faces, asm.face_patch, decomposition, asm, MAX_VERTEX_CHECKS)
+        report["max_gap"], report["gap_samples"] = _edge_gap(shape, faces, MAX_EDGE_CHECKS)
+    else:
+        report["valid"] = None
+        report["max_vertex_distance"] = None
 
 
 def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
@@ -191,25 +281,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     The faces are cubic for every patch size: each grid cell is a Bezier piece
     fixed by its own four edge curves, so nothing has to be lowered for patches
     one or two quads thick (a global interpolation would need that).
-
-    report keys: faces, patches, triangle_faces, skipped_triangles (degenerate
-    leftovers, which leave a slit), segments (BRep edges), free_edges /
-    free_mesh_edges (BRep edges / mesh edges used by one face only),
-    nonmanifold_edges / nonmanifold_mesh_edges (segments / mesh edges of three
-    or more faces: the shells are split along them, so that every shell is
-    manifold and a STEP reader takes the file as written; see
-    topology._split_nonmanifold), warnings (one sentence when the mesh was
-    split so), inconsistent_edges (orientation conflicts: a
-    non-orientable input), reoriented_faces, shells, solids, closed, valid,
-    max_vertex_distance and vertex_samples, max_gap and gap_samples (both
-    measured by OpenCASCADE on the built shape), volume (exact quadrature of
-    the closed components' faces), occ_volume (OpenCASCADE's estimate, rough
-    on many-span faces), mesh_volume, volume_error, bbox_diagonal,
-    pole_quantum (the 3D
-    poles were rounded to multiples of it to shorten the STEP file; at most
-    5e-10 of the diagonal, see breptext.pole_quantum), coarse_pole_quantum
-    (the interior patch poles that no vertex rests on alone were rounded to
-    this, at most 1e-6 of the diagonal; see netround), seconds per stage.
+    The report's keys are listed in BuildResult.
     """
     def tell(stage, frac):
         if progress is not None:
@@ -223,20 +295,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     seconds = {}
     t0 = time.perf_counter()
     tell("geometry", 0.0)
-    asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles)
-    scale = 1.0
-    if fit_volume and degree == 3:
-        # A smooth fit through a coarse mesh's vertices bulges past its flat
-        # triangles by about the mesh's own sampling error.  Where that exceeds
-        # the volume tolerance, the tangent handles are shortened (volume is
-        # close to linear in their length) until the solid holds the mesh's
-        # volume; the report says by how much (handle_scale).
-        for _ in range(3):
-            err = _volume_error(asm)
-            if err is None or err <= VOLUME_TOLERANCE:
-                break
-            scale = max(0.0, scale * (1.0 - (err - 0.8 * VOLUME_TOLERANCE) / err))
-            asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles, handle_scale=scale)
+    asm, scale = _fitted_assembly(decomposition, degree, keep_triangles, fit_volume)
     seconds["geometry"] = time.perf_counter() - t0
     tell("geometry", 1.0)
 
@@ -246,50 +305,10 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     seconds["brep"] = time.perf_counter() - t0
     tell("brep", 1.0)
 
-    report = {
-        "degree": degree,
-        "handle_scale": scale,
-        "patches": len(decomposition.patches),
-        "triangle_faces": sum(1 for p in asm.face_patch if p < 0),
-        "skipped_triangles": len(asm.skipped_triangles),
-        "segments": asm.segments,
-        "free_edges": asm.free_segments,
-        "free_mesh_edges": asm.free_mesh_edges,
-        "nonmanifold_edges": asm.nonmanifold_segments,
-        "nonmanifold_mesh_edges": asm.nonmanifold_mesh_edges,
-        "inconsistent_edges": asm.inconsistent_segments,
-        "reoriented_faces": asm.reoriented_faces,
-        "mesh_volume": asm.mesh_volume,
-        "bbox_diagonal": asm.bbox_diagonal,
-        "pole_quantum": asm.pole_quantum,
-        "coarse_pole_quantum": asm.coarse_quantum,
-        "max_gap": 0.0,
-    }
+    report = _assembly_report(decomposition, asm, degree, scale)
     t0 = time.perf_counter()
     tell("check", 0.0)
-    faces = shape.Faces
-    report["faces"] = len(faces)
-    shells = shape.Shells
-    report["shells"] = len(shells)
-    report["solids"] = len(shape.Solids)
-    report["warnings"] = _nonmanifold_warning(asm, len(shells))
-    report["closed"] = bool(shells) and all(s.isClosed() for s in shells) and all(c["closed"] for c in asm.components)
-    # OpenCASCADE's Volume integrates each face with a fixed number of Gauss
-    # points, not per span, and is off by percents on many-span faces; the
-    # report's volume is the exact per-cell quadrature of the same faces.
-    volume = asm.volume
-    report["volume"] = volume
-    report["occ_volume"] = float(sum(s.Volume for s in shape.Solids)) if (check and shape.Solids) else None
-    mv = asm.mesh_volume
-    report["volume_error"] = abs(volume - mv) / mv if (shape.Solids and mv > 0) else None
-    if check:
-        report["valid"] = bool(shape.isValid())
-        report["max_vertex_distance"], report["vertex_samples"] = _vertex_distance(
-            faces, asm.face_patch, decomposition, asm, MAX_VERTEX_CHECKS)
-        report["max_gap"], report["gap_samples"] = _edge_gap(shape, faces, MAX_EDGE_CHECKS)
-    else:
-        report["valid"] = None
-        report["max_vertex_distance"] = None
+    _measure(report, shape, asm, decomposition, check)
     seconds["check"] = time.perf_counter() - t0
     tell("check", 1.0)
     report["seconds"] = seconds

@@ -127,6 +127,215 @@ def _grid_line_claims(grids):
     return np.concatenate(out)
 
 
+@dataclass
+class _HalfEdges:
+    """The mesh's half-edges grouped by undirected edge (np.unique of their keys, from one stable sort).
+
+    half : (3 m, 2) int, triangle t's half-edges are rows 3 t .. 3 t + 2
+    edge_of_half : (3 m,) int, the edge of each half-edge
+    by_edge : (3 m,) int, half-edge indices sorted by edge (stable: each edge's in triangle order)
+    first : (E,) int, where each edge's half-edges start in by_edge
+    keys : (E,) int, ``lo * n + hi``; ends : (E, 2) int, (lo, hi); counts : (E,) int, triangles per edge
+    """
+
+    half: np.ndarray
+    edge_of_half: np.ndarray
+    by_edge: np.ndarray
+    first: np.ndarray
+    keys: np.ndarray
+    ends: np.ndarray
+    counts: np.ndarray
+
+
+def _half_edges(T, nv) -> _HalfEdges:
+    """The undirected edges of triangles (m, 3) int on nv vertices, and their half-edges."""
+    half = T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    hkey = np.minimum(half[:, 0], half[:, 1]) * nv + np.maximum(half[:, 0], half[:, 1])
+    order = np.argsort(hkey, kind="stable")
+    sk = hkey[order]
+    head = np.ones(len(sk), bool)
+    head[1:] = sk[1:] != sk[:-1]
+    starts = np.flatnonzero(head)
+    keys = sk[starts]
+    inv = np.empty(len(hkey), np.int64)
+    inv[order] = np.cumsum(head) - 1
+    counts = np.diff(np.append(starts, len(sk)))
+    return _HalfEdges(half=half, edge_of_half=inv, by_edge=order, first=starts, keys=keys,
+                      ends=np.stack([keys // nv, keys % nv], axis=1), counts=counts)
+
+
+def _edge_normals(he: _HalfEdges, un, straight, crease_angle):
+    """(E, 3) float unit normal of each edge: its triangles' unit normals un (m, 3), the second
+    aligned with the first (so the result does not depend on the mesh's orientation).
+
+    Edges whose two triangles bend by more than crease_angle are marked in straight (E,) bool.
+    """
+    E = len(he.keys)
+    tri_of_half = np.arange(len(he.half)) // 3
+    first = np.full(E, -1, np.int64)
+    second = np.full(E, -1, np.int64)
+    first[:] = he.by_edge[he.first]
+    has2 = he.counts >= 2
+    second[has2] = he.by_edge[he.first[has2] + 1]
+    n_e = un[tri_of_half[first]].copy()
+    if np.any(has2):
+        h1 = he.half[first[has2]]
+        h2 = he.half[second[has2]]
+        consistent = h1[:, 0] != h2[:, 0]  # opposite directions <=> consistently oriented
+        sgn = np.where(consistent, 1.0, -1.0)
+        n2 = un[tri_of_half[second[has2]]] * sgn[:, None]
+        cosang = np.einsum("ij,ij->i", n_e[has2], n2)
+        crease = cosang < math.cos(crease_angle)
+        idx2 = np.flatnonzero(has2)
+        straight[idx2[crease]] = True
+        n_e[has2] = n_e[has2] + n2
+    return _unit(n_e)
+
+
+def _end_normals(T, fn, un, nv, end_v, end_n, crease_angle):
+    """(q, 3) float crease-aware normal at vertices end_v (q,) int of edges of normals end_n (q, 3).
+
+    The area-weighted normals of the vertex's triangles that face the way
+    the edge does.  Smooth vertices (every triangle within half the crease
+    angle of the vertex normal) take the plain vertex normal: the sector
+    rule would include every triangle there anyway.  fn (m, 3) float:
+    triangle normals times twice the area; un: the same made unit.
+    """
+    vt = T.ravel()
+    vn = np.stack([np.bincount(vt, weights=np.repeat(fn[:, c], 3), minlength=nv) for c in range(3)], 1)
+    vnu = _unit(vn)
+    corner_ok = np.abs(np.einsum("ik,ijk->ij", un, vnu[T])) >= math.cos(crease_angle / 2)
+    smooth_v = np.bincount(vt, weights=~corner_ok.ravel(), minlength=nv) == 0
+    nrm = vnu[end_v].copy()
+    rough = np.flatnonzero(~smooth_v[end_v])
+    if len(rough):
+        vorder = np.argsort(vt, kind="stable")
+        vtri = vorder // 3
+        vstart = np.concatenate([[0], np.cumsum(np.bincount(vt, minlength=nv))])
+        rv = end_v[rough]
+        deg = vstart[rv + 1] - vstart[rv]
+        rep = np.repeat(np.arange(len(rv)), deg)
+        offs = np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg)
+        tri = vtri[vstart[rv][rep] + offs]
+        dots = np.einsum("ij,ij->i", un[tri], end_n[rough][rep])
+        w = np.where(np.abs(dots) >= math.cos(crease_angle), np.sign(dots), 0.0)
+        acc = np.zeros((len(rv), 3))
+        for c in range(3):
+            acc[:, c] = np.bincount(rep, weights=w * fn[tri, c], minlength=len(rv))
+        nrm[rough] = _unit(acc)
+    return nrm
+
+
+def _tangent_handles(V, ends, curved, nrm, inner, straight, handle_scale):
+    """Each curved edge's handles along its end tangents (the chord projected off the end normals).
+
+    curved : (k,) int edge indices; nrm : (2 k, 3) float their end normals,
+    all lo ends then all hi ends.  Writes inner (E, 2, 3) of the edges whose
+    tangents are trusted; the others (tangent too far from the chord, or
+    both along it: flat regions) keep the straight thirds and are marked in
+    straight (E,) bool.
+    """
+    k = len(curved)
+    d = V[ends[curved, 1]] - V[ends[curved, 0]]
+    dd = np.concatenate([d, d])
+    t = dd - np.einsum("ij,ij->i", dd, nrm)[:, None] * nrm
+    tl = np.linalg.norm(t, axis=1)
+    dl = np.linalg.norm(dd, axis=1)
+    ok = (tl > 0) & (dl > 0)
+    cos_t = np.divide(np.einsum("ij,ij->i", t, dd), tl * dl, out=np.zeros_like(tl), where=ok)
+    ok &= cos_t >= math.cos(MAX_TANGENT_ANGLE)
+    ok = ok[:k] & ok[k:]
+    along = cos_t > 1.0 - 1e-13
+    ok &= ~(along[:k] & along[k:])
+    tu = np.divide(t, tl[:, None], out=np.zeros_like(t), where=tl[:, None] > 0)
+    good = curved[ok]
+    length = handle_scale * np.linalg.norm(d[ok], axis=1)[:, None] / 3.0
+    inner[good, 0] = V[ends[good, 0]] + length * tu[:k][ok]
+    inner[good, 1] = V[ends[good, 1]] - length * tu[k:][ok]
+    straight[curved[~ok]] = True  # distrusted tangents and flat edges alike
+
+
+def _claimed_joins(edges: MeshEdges, claims, V):
+    """(j, 2) int pairs of edge-end slots (2 e + end) that a grid line passes straight through.
+
+    claims : (c, 3) int (a, v, b) from :func:`_grid_line_claims`.  Where two
+    grid lines claim different continuations of one edge (two patch sides
+    parting at a vertex), the straightest claim wins.
+    """
+    a, v, b = claims.T
+    e1 = edges.lookup(a, v)
+    e2 = edges.lookup(v, b)
+    s1 = 2 * e1 + edges.end_of(e1, v)
+    s2 = 2 * e2 + edges.end_of(e2, v)
+    n_slots = 2 * len(edges.keys)
+    pk = np.unique(np.concatenate([s1 * n_slots + s2, s2 * n_slots + s1]))
+    pairs = np.stack([pk // n_slots, pk % n_slots], 1)
+    slots, count = np.unique(pairs[:, 0], return_counts=True)
+    unique_slot = np.zeros(n_slots, bool)
+    unique_slot[slots[count == 1]] = True
+    pairs = pairs[pairs[:, 0] < pairs[:, 1]]
+    clear = unique_slot[pairs[:, 0]] & unique_slot[pairs[:, 1]]
+    contested = pairs[~clear]
+    if not len(contested):
+        return pairs[clear]
+    ends = edges.ends
+    ce = contested // 2
+    ck = contested % 2
+    cv = ends[ce[:, 0], ck[:, 0]]
+    da = _unit(V[cv] - V[ends[ce[:, 0], 1 - ck[:, 0]]])
+    db = _unit(V[ends[ce[:, 1], 1 - ck[:, 1]]] - V[cv])
+    order = np.argsort(-np.einsum("ij,ij->i", da, db), kind="stable")
+    taken = set()
+    won = []
+    for i in order.tolist():
+        x, y = int(contested[i, 0]), int(contested[i, 1])
+        if x not in taken and y not in taken:
+            taken.add(x)
+            taken.add(y)
+            won.append(i)
+    return np.concatenate([pairs[clear], contested[np.sort(np.asarray(won, dtype=np.int64))]])
+
+
+def _mirror_handles(edges: MeshEdges, pairs, V, end_normal, handle_scale) -> None:
+    """Give each joined pair of edge ends (j, 2) int slots mirrored handles (C1), recorded in partner.
+
+    The common tangent is the chord between the far ends projected off the
+    mean end normal (end_normal (E, 2, 3) float).  A straight edge may
+    continue a curved one (the curve leaves along the line, the line keeps
+    its shape with a shorter handle); two straight ones may not (they would
+    have to be collinear).  Joins whose tangent leaves an edge too steeply are dropped.
+    """
+    ends, straight, inner = edges.ends, edges.straight, edges.inner
+    ea, ka = pairs[:, 0] // 2, pairs[:, 0] % 2
+    eb, kb = pairs[:, 1] // 2, pairs[:, 1] % 2
+    keep = ~(straight[ea] & straight[eb]) & (ea != eb)
+    ea, ka, eb, kb = ea[keep], ka[keep], eb[keep], kb[keep]
+    xa = V[ends[ea, 1 - ka]]
+    xb = V[ends[eb, 1 - kb]]
+    xv = V[ends[ea, ka]]
+    na = end_normal[ea, ka]
+    nb = end_normal[eb, kb]
+    nb = np.where((np.einsum("ij,ij->i", na, nb) < 0)[:, None], -nb, nb)
+    nn = _unit(na + nb)
+    chord = xb - xa
+    t = _unit(chord - np.einsum("ij,ij->i", chord, nn)[:, None] * nn)
+    sa, sb = straight[ea], straight[eb]
+    t[sa] = _unit(xv[sa] - xa[sa])
+    t[sb] = _unit(xb[sb] - xv[sb])
+    la = np.linalg.norm(xa - xv, axis=1)
+    lb = np.linalg.norm(xb - xv, axis=1)
+    lam = handle_scale * np.minimum(la, lb) / 3.0
+    cb = np.einsum("ij,ij->i", t, xb - xv) / np.maximum(lb, 1e-300)
+    ca = -np.einsum("ij,ij->i", t, xa - xv) / np.maximum(la, 1e-300)
+    good = (cb >= math.cos(MAX_TANGENT_ANGLE)) & (ca >= math.cos(MAX_TANGENT_ANGLE)) & (lam > 0)
+    ea, ka, eb, kb, xv, t, lam = ea[good], ka[good], eb[good], kb[good], xv[good], t[good], lam[good]
+    h = lam[:, None] * t
+    inner[eb, kb] = xv + h
+    inner[ea, ka] = xv - h
+    edges.partner[ea, ka] = eb
+    edges.partner[eb, kb] = ea
+
+
 def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
                      crease_angle=CREASE_ANGLE, grids=(), handle_scale=1.0, c2=True) -> MeshEdges:
     """Canonical curve of every mesh edge.
@@ -148,186 +357,36 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     V = np.asarray(vertices, dtype=np.float64)
     T = np.asarray(triangles, dtype=np.int64)
     nv = len(V)
-    half = T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    lo = np.minimum(half[:, 0], half[:, 1])
-    hi = np.maximum(half[:, 0], half[:, 1])
-    hkey = lo * nv + hi
-    # np.unique(hkey, return_inverse=True, return_counts=True) from one stable
-    # sort, which also lists each edge's half-edges in order (``order`` below)
-    order = np.argsort(hkey, kind="stable")
-    sk = hkey[order]
-    head = np.ones(len(sk), bool)
-    head[1:] = sk[1:] != sk[:-1]
-    starts = np.flatnonzero(head)
-    keys = sk[starts]
-    inv = np.empty(len(hkey), np.int64)
-    inv[order] = np.cumsum(head) - 1
-    counts = np.diff(np.append(starts, len(sk)))
-    ends = np.stack([keys // nv, keys % nv], axis=1)
-    E = len(keys)
+    he = _half_edges(T, nv)
+    ends, E = he.ends, len(he.keys)
     d = V[ends[:, 1]] - V[ends[:, 0]]
-    straight = counts != 2
+    straight = he.counts != 2
     if degree == 1 or E == 0:
         straight = np.ones(E, bool)
-
-    tri_of_half = np.arange(len(half)) // 3
     fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]])  # 2 * area * unit normal
     un = _unit(fn)
-
     if straight_triangles is not None and len(straight_triangles):
         mark = np.zeros(len(T), bool)
         mark[np.asarray(straight_triangles, dtype=np.int64)] = True
-        straight |= np.bincount(inv, weights=mark[tri_of_half], minlength=E) > 0
-
-    # Normal of each edge: its triangles' unit normals, the second one aligned
-    # with the first (so that the result does not depend on the mesh's orientation).
-    first = np.full(E, -1, np.int64)
-    second = np.full(E, -1, np.int64)
-    first[:] = order[starts]
-    has2 = counts >= 2
-    second[has2] = order[starts[has2] + 1]
-    n_e = un[tri_of_half[first]].copy()
-    if np.any(has2):
-        h1 = half[first[has2]]
-        h2 = half[second[has2]]
-        consistent = h1[:, 0] != h2[:, 0]  # opposite directions <=> consistently oriented
-        sgn = np.where(consistent, 1.0, -1.0)
-        n2 = un[tri_of_half[second[has2]]] * sgn[:, None]
-        cosang = np.einsum("ij,ij->i", n_e[has2], n2)
-        crease = cosang < math.cos(crease_angle)
-        idx2 = np.flatnonzero(has2)
-        straight[idx2[crease]] = True
-        n_e[has2] = n_e[has2] + n2
-    n_e = _unit(n_e)
-
+        straight |= np.bincount(he.edge_of_half, weights=mark[np.arange(len(he.half)) // 3], minlength=E) > 0
+    n_e = _edge_normals(he, un, straight, crease_angle)
     inner = np.empty((E, 2, 3))
     inner[:, 0] = V[ends[:, 0]] + d / 3.0
     inner[:, 1] = V[ends[:, 1]] - d / 3.0
     curved = np.flatnonzero(~straight)
     end_normal = None
     if len(curved):
-        # Crease-aware normal at each end of each curved edge: the area-weighted
-        # normals of the end vertex's triangles that face the way the edge does.
-        vt = T.ravel()
         end_v = ends[curved].T.ravel()  # all lo ends, then all hi ends
-        end_n = np.concatenate([n_e[curved], n_e[curved]])
-        # Smooth vertices (every triangle within half the crease angle of the
-        # vertex normal) take the plain vertex normal: the sector rule below
-        # would include every triangle there anyway.
-        vn = np.stack([np.bincount(vt, weights=np.repeat(fn[:, c], 3), minlength=nv) for c in range(3)], 1)
-        vnu = _unit(vn)
-        corner_ok = np.abs(np.einsum("ik,ijk->ij", un, vnu[T])) >= math.cos(crease_angle / 2)
-        smooth_v = np.bincount(vt, weights=~corner_ok.ravel(), minlength=nv) == 0
-        nrm = vnu[end_v].copy()
-        rough = np.flatnonzero(~smooth_v[end_v])
-        if len(rough):
-            vorder = np.argsort(vt, kind="stable")
-            vtri = vorder // 3
-            vstart = np.concatenate([[0], np.cumsum(np.bincount(vt, minlength=nv))])
-            rv = end_v[rough]
-            deg = vstart[rv + 1] - vstart[rv]
-            rep = np.repeat(np.arange(len(rv)), deg)
-            offs = np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg)
-            tri = vtri[vstart[rv][rep] + offs]
-            dots = np.einsum("ij,ij->i", un[tri], end_n[rough][rep])
-            w = np.where(np.abs(dots) >= math.cos(crease_angle), np.sign(dots), 0.0)
-            acc = np.zeros((len(rv), 3))
-            for c in range(3):
-                acc[:, c] = np.bincount(rep, weights=w * fn[tri, c], minlength=len(rv))
-            nrm[rough] = _unit(acc)
-        k = len(curved)
-        dd = np.concatenate([d[curved], d[curved]])
-        t = dd - np.einsum("ij,ij->i", dd, nrm)[:, None] * nrm
-        tl = np.linalg.norm(t, axis=1)
-        dl = np.linalg.norm(dd, axis=1)
-        ok = (tl > 0) & (dl > 0)
-        cos_t = np.divide(np.einsum("ij,ij->i", t, dd), tl * dl, out=np.zeros_like(tl), where=ok)
-        ok &= cos_t >= math.cos(MAX_TANGENT_ANGLE)
-        ok = ok[:k] & ok[k:]
-        # Tangents along the chord at both ends (flat regions): keep the exact straight thirds.
-        along = cos_t > 1.0 - 1e-13
-        ok &= ~(along[:k] & along[k:])
-        tu = np.divide(t, tl[:, None], out=np.zeros_like(t), where=tl[:, None] > 0)
-        good = curved[ok]
-        lo_v = V[ends[good, 0]]
-        hi_v = V[ends[good, 1]]
-        length = handle_scale * np.linalg.norm(d[good], axis=1)[:, None] / 3.0
-        inner[good, 0] = lo_v + length * tu[:k][ok]
-        inner[good, 1] = hi_v - length * tu[k:][ok]
-        straight[curved[~ok]] = True  # distrusted tangents and flat edges alike
+        nrm = _end_normals(T, fn, un, nv, end_v, np.concatenate([n_e[curved], n_e[curved]]), crease_angle)
+        _tangent_handles(V, ends, curved, nrm, inner, straight, handle_scale)
         end_normal = np.zeros((E, 2, 3))
-        end_normal[curved, 0] = nrm[:k]
-        end_normal[curved, 1] = nrm[k:]
-    edges = MeshEdges(nv, keys, ends, counts, straight, inner, np.full((E, 2), -1, np.int64),
+        end_normal[curved, 0] = nrm[:len(curved)]
+        end_normal[curved, 1] = nrm[len(curved):]
+    edges = MeshEdges(nv, he.keys, ends, he.counts, straight, inner, np.full((E, 2), -1, np.int64),
                       np.zeros((E, 2), bool))
     claims = _grid_line_claims(grids) if (degree == 3 and len(curved)) else np.zeros((0, 3), np.int64)
     if len(claims):
-        a, v, b = claims.T
-        e1 = edges.lookup(a, v)
-        e2 = edges.lookup(v, b)
-        s1 = 2 * e1 + edges.end_of(e1, v)
-        s2 = 2 * e2 + edges.end_of(e2, v)
-        n_slots = 2 * E
-        pk = np.unique(np.concatenate([s1 * n_slots + s2, s2 * n_slots + s1]))
-        pairs = np.stack([pk // n_slots, pk % n_slots], 1)
-        slots, count = np.unique(pairs[:, 0], return_counts=True)
-        unique_slot = np.zeros(2 * E, bool)
-        unique_slot[slots[count == 1]] = True
-        pairs = pairs[pairs[:, 0] < pairs[:, 1]]
-        clear = unique_slot[pairs[:, 0]] & unique_slot[pairs[:, 1]]
-        # Where two grid lines claim different continuations of one edge (two
-        # patch sides parting at a vertex), the straightest claim wins.
-        contested = pairs[~clear]
-        if len(contested):
-            ce = contested // 2
-            ck = contested % 2
-            cv = ends[ce[:, 0], ck[:, 0]]
-            da = _unit(V[cv] - V[ends[ce[:, 0], 1 - ck[:, 0]]])
-            db = _unit(V[ends[ce[:, 1], 1 - ck[:, 1]]] - V[cv])
-            order = np.argsort(-np.einsum("ij,ij->i", da, db), kind="stable")
-            taken = set()
-            won = []
-            for i in order.tolist():
-                x, y = int(contested[i, 0]), int(contested[i, 1])
-                if x not in taken and y not in taken:
-                    taken.add(x)
-                    taken.add(y)
-                    won.append(i)
-            pairs = np.concatenate([pairs[clear], contested[np.sort(np.asarray(won, dtype=np.int64))]])
-        else:
-            pairs = pairs[clear]
-        ea, ka = pairs[:, 0] // 2, pairs[:, 0] % 2
-        eb, kb = pairs[:, 1] // 2, pairs[:, 1] % 2
-        # a straight edge may continue a curved one (the curve leaves along the
-        # line, the line keeps its shape with a shorter handle); two straight
-        # ones may not (they would have to be collinear)
-        keep = ~(straight[ea] & straight[eb]) & (ea != eb)
-        ea, ka, eb, kb = ea[keep], ka[keep], eb[keep], kb[keep]
-        vv = ends[ea, ka]
-        xa = V[ends[ea, 1 - ka]]
-        xb = V[ends[eb, 1 - kb]]
-        xv = V[vv]
-        na = end_normal[ea, ka]
-        nb = end_normal[eb, kb]
-        nb = np.where((np.einsum("ij,ij->i", na, nb) < 0)[:, None], -nb, nb)
-        nn = _unit(na + nb)
-        chord = xb - xa
-        t = _unit(chord - np.einsum("ij,ij->i", chord, nn)[:, None] * nn)
-        sa, sb = straight[ea], straight[eb]
-        t[sa] = _unit(xv[sa] - xa[sa])
-        t[sb] = _unit(xb[sb] - xv[sb])
-        la = np.linalg.norm(xa - xv, axis=1)
-        lb = np.linalg.norm(xb - xv, axis=1)
-        lam = handle_scale * np.minimum(la, lb) / 3.0
-        cb = np.einsum("ij,ij->i", t, xb - xv) / np.maximum(lb, 1e-300)
-        ca = -np.einsum("ij,ij->i", t, xa - xv) / np.maximum(la, 1e-300)
-        good = (cb >= math.cos(MAX_TANGENT_ANGLE)) & (ca >= math.cos(MAX_TANGENT_ANGLE)) & (lam > 0)
-        ea, ka, eb, kb, xv, t, lam = ea[good], ka[good], eb[good], kb[good], xv[good], t[good], lam[good]
-        h = lam[:, None] * t
-        inner[eb, kb] = xv + h
-        inner[ea, ka] = xv - h
-        edges.partner[ea, ka] = eb
-        edges.partner[eb, kb] = ea
+        _mirror_handles(edges, _claimed_joins(edges, claims, V), V, end_normal, handle_scale)
         if c2 and handle_scale == 1.0:
             _smooth_chains(edges, V)
     return edges

@@ -87,12 +87,6 @@ def _local_bases(mults_list):
     return [(N[a:b], first[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def basis_at_knots(mults) -> np.ndarray:
-    """(k+1, n_poles) values of the clamped cubic B-spline basis (knots 0..k with ``mults``) at 0..k."""
-    (N, first), = _local_bases([mults])
-    return _dense(N, first, int(sum(mults)) - 4)
-
-
 def _dense(N, first, n_poles):
     out = np.zeros((len(first), n_poles))
     np.put_along_axis(out, first[:, None] + np.arange(4)[None, :], N, axis=1)
@@ -197,7 +191,7 @@ def round_net(net, X, fine: float, coarse: float):
     to within 0.87 fine.  Every clamped cubic system is diagonally dominant by
     at least 1/6 (a test enumerates the patterns), so each 1D inverse has norm
     at most 6 (Varah's bound) and between vertices the surface moves by at
-    most 0.87 coarse (1 + 36); measured on the bunny and fandisk, 0.6 coarse.
+    most 0.87 coarse (1 + 36).
     Nets this does not apply to (periodic, degree 1, an unsafe system) come
     back rounded to ``fine`` throughout.
     """

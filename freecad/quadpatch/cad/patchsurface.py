@@ -28,7 +28,7 @@ from typing import List
 import numpy as np
 
 from .edgecurves import MeshEdges
-from .splines import (C1, _blossom_tables, groups, bezier_to_bspline, bezier_to_bspline_lines, bspline_to_bezier,
+from .splines import (C1, blossom_tables, groups, bezier_to_bspline, bezier_to_bspline_lines, bspline_to_bezier,
                       hermite_bezier_lines, mults_for)
 
 
@@ -119,12 +119,13 @@ def _interpolate_lines(X, cont, first, last, counts, scale):
     return B
 
 
-def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
-    """Degree-3 tensor-product splines through the grids gs with the canonical sides (module docstring).
+def _bezier_nets(gs, V, edges: MeshEdges, scale=1.0):
+    """The Bezier nets (3m+1, 3n+1, 3) float of grids gs (m+1, n+1) int, and the continuity at their knots.
 
     All patches at once: the splines along u are solved for every patch with
     as many rows (m) together, those along v for every patch with as many
-    columns (n); each line sees the operations it would alone.
+    columns (n); each line sees the operations it would alone.  Returns
+    (nets, continuity along u (m+1,) int per grid, along v (n+1,) int per grid).
     """
     count = len(gs)
     ms = [g.shape[0] - 1 for g in gs]
@@ -160,9 +161,23 @@ def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
             bez[i] = B[o:o + counts[t]]
             cv[i] = c[t]
             o += counts[t]
+    return bez, cu, cv
+
+
+def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
+    """Degree-3 tensor-product splines through the grids gs with the canonical sides (module docstring).
+
+    The Bezier nets of :func:`_bezier_nets`, their knots dropped to the
+    multiplicity their continuity allows: along u for every patch with as
+    many rows together, then along v.
+    """
+    bez, cu, cv = _bezier_nets(gs, V, edges, scale)
+    count = len(gs)
+    ms = [g.shape[0] - 1 for g in gs]
+    ns = [g.shape[1] - 1 for g in gs]
     umults = [mults_for(c) for c in cu]
     vmults = [mults_for(c) for c in cv]
-    _blossom_tables(umults + vmults)     # every conversion table in one pass
+    blossom_tables(umults + vmults)     # every conversion table in one pass
     half = [None] * count          # (poles along u, 3n+1, 3)
     for m, idx in groups(ms):
         counts = [3 * ns[i] + 1 for i in idx]
@@ -192,11 +207,6 @@ def _mults(cells, degree, periodic):
     if periodic:
         return [degree] * (cells + 1)
     return [degree + 1] + [degree] * (cells - 1) + [degree + 1]
-
-
-def patch_net(grid, vertices, edges: MeshEdges, degree=3, periodic=(False, False), scale=1.0) -> SurfaceNet:
-    """The control net of one patch (see the module docstring and :func:`patch_nets`)."""
-    return patch_nets([grid], vertices, edges, degree, [periodic], scale)[0]
 
 
 def patch_nets(grids, vertices, edges: MeshEdges, degree=3, periodic=None, scale=1.0) -> List[SurfaceNet]:
@@ -298,31 +308,6 @@ def bezier_poles(net: SurfaceNet) -> np.ndarray:
             Q = bspline_to_bezier(Q, [4] + list(mults[1:-1]) + [4])
         P = np.moveaxis(Q, 0, axis)
     return P
-
-
-def evaluate_net(net: SurfaceNet, u, v) -> np.ndarray:
-    """Points of the surface at integer-or-not (u, v) in numpy (for reports and tests).
-
-    Any clamped non-rational net this module makes (multiplicities 1 to 3 inside):
-    it is evaluated through its Bezier pieces (bezier_poles).
-    """
-    p = net.degree
-    P = bezier_poles(net)
-    u = np.asarray(u, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    m = (P.shape[0] - 1) // p
-    n = (P.shape[1] - 1) // p
-    iu = np.clip(np.floor(u).astype(np.int64), 0, m - 1)
-    iv = np.clip(np.floor(v).astype(np.int64), 0, n - 1)
-    s = u - iu
-    t = v - iv
-    bs = _bernstein(p, s)
-    bt = _bernstein(p, t)
-    out = np.zeros(u.shape + (3,))
-    for a in range(p + 1):
-        for b in range(p + 1):
-            out += (bs[a] * bt[b])[..., None] * P[iu * p + a, iv * p + b]
-    return out
 
 
 def _bernstein(p, s):

@@ -13,25 +13,15 @@ import zlib
 
 import numpy as np
 
-GREEN = np.array([0.30, 0.72, 0.30])
+from .. import colours
+
+GREEN = np.array(colours.LEFTOVER_GREEN)
 BACKGROUND = np.array([1.0, 1.0, 1.0])
 
 
 def patch_colour(k: int) -> np.ndarray:
-    """A blue per patch, neighbours in index order made to differ (golden-ratio steps)."""
-    f = (k * 0.6180339887498949) % 1.0
-    g = (k * 0.7548776662466927) % 1.0
-    hue = 0.53 + 0.14 * f           # cyan-blue .. violet-blue
-    sat = 0.45 + 0.45 * g
-    val = 0.62 + 0.36 * ((k * 0.5698402909980532) % 1.0)
-    return _hsv(hue, sat, val)
-
-
-def _hsv(h, s, v):
-    i = int(h * 6) % 6
-    f = h * 6 - int(h * 6)
-    p, q, t = v * (1 - s), v * (1 - f * s), v * (1 - (1 - f) * s)
-    return np.array([(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)][i])
+    """Patch ``k``'s blue (the one scheme of freecad.quadpatch.colours, also the 3D view's)."""
+    return np.array(colours.patch_colour(k))
 
 
 def _bezier_cells(face, samples):
@@ -85,12 +75,8 @@ def _face_triangles(face, samples):
     return P[np.asarray(tri)]
 
 
-def rasterise(tris, colours, size=(960, 720), view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
-    """RGB image (h, w, 3) float of triangles (K, 3, 3) with per-triangle colours (K, 3)."""
-    w, h = size
-    img = np.tile(BACKGROUND, (h, w, 1))
-    if len(tris) == 0:
-        return img
+def _camera(view, up):
+    """Unit view direction d (towards the viewer), and right and up vectors (3,) float of the picture."""
     d = np.asarray(view, dtype=float)
     d /= np.linalg.norm(d)
     up = np.asarray(up, dtype=float) / np.linalg.norm(up)
@@ -98,80 +84,111 @@ def rasterise(tris, colours, size=(960, 720), view=(1.0, -1.6, 0.9), up=(0.0, 0.
         up = np.array([0.0, 1.0, 0.0])
     right = np.cross(up, d)
     right /= np.linalg.norm(right)
-    up2 = np.cross(d, right)
+    return d, right, np.cross(d, right)
+
+
+def _project(tris, w, h, d, right, up2):
+    """Pixel coordinates px, py and depth pz, each (K, 3) float, of triangles (K, 3, 3) fitted to w x h.
+
+    Larger pz is nearer the viewer; the picture is centred with a margin.
+    """
     pts = tris.reshape(-1, 3)
     lo, hi = pts.min(0), pts.max(0)
-    centre = (lo + hi) / 2
-    rel = pts - centre
+    rel = pts - (lo + hi) / 2
     x = rel @ right
     y = rel @ up2
-    z = rel @ d                       # larger = nearer the viewer
+    z = rel @ d
     x = x - (x.max() + x.min()) / 2
     y = y - (y.max() + y.min()) / 2
     span = max(x.max() - x.min(), (y.max() - y.min()) * w / h, 1e-300)
     scale = 0.92 * w / span
-    px = (x * scale + w / 2).reshape(-1, 3)
-    py = (h / 2 - y * scale).reshape(-1, 3)
-    pz = z.reshape(-1, 3)
+    return (x * scale + w / 2).reshape(-1, 3), (h / 2 - y * scale).reshape(-1, 3), z.reshape(-1, 3)
 
+
+def _shaded(tris, rgb, d, right, up2):
+    """(K, 3) float colours rgb (K, 3) shaded by a light near the viewer, lit the same on both sides."""
     nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
     nl = np.linalg.norm(nrm, axis=1)
     nrm = np.divide(nrm, nl[:, None], out=np.zeros_like(nrm), where=nl[:, None] > 0)
     light = d + 0.6 * up2 + 0.3 * right
     light /= np.linalg.norm(light)
     shade = 0.28 + 0.72 * np.abs(nrm @ light)
-    col = np.clip(colours * shade[:, None], 0, 1)
+    return np.clip(rgb * shade[:, None], 0, 1)
 
+
+def _covered(ids, px, py, pz, x0, y0, bw, area, w):
+    """The pixels (q,) int that triangles ids cover (of their bounding boxes), depth (q,) float and triangle (q,) int.
+
+    Only the nearest triangle per pixel is kept.
+    """
+    a = area[ids]
+    rep = np.repeat(ids, a)
+    off = np.arange(len(rep)) - np.repeat(np.cumsum(a) - a, a)
+    qx = x0[rep] + off % bw[rep]
+    qy = y0[rep] + off // bw[rep]
+    cx, cy = qx + 0.5, qy + 0.5
+    ax, ay = px[rep, 0], py[rep, 0]
+    bx, by = px[rep, 1], py[rep, 1]
+    ex, ey = px[rep, 2], py[rep, 2]
+    den = (by - ey) * (ax - ex) + (ex - bx) * (ay - ey)
+    ok = np.abs(den) > 1e-12
+    den = np.where(ok, den, 1.0)
+    l1 = ((by - ey) * (cx - ex) + (ex - bx) * (cy - ey)) / den
+    l2 = ((ey - ay) * (cx - ex) + (ax - ex) * (cy - ey)) / den
+    l3 = 1 - l1 - l2
+    eps = -1e-6
+    inside = ok & (l1 >= eps) & (l2 >= eps) & (l3 >= eps)
+    zz = l1 * pz[rep, 0] + l2 * pz[rep, 1] + l3 * pz[rep, 2]
+    pix = (qy * w + qx)[inside]
+    zz = zz[inside]
+    tri_id = rep[inside]
+    order = np.lexsort((-zz, pix))
+    pix, zz, tri_id = pix[order], zz[order], tri_id[order]
+    first = np.ones(len(pix), bool)
+    first[1:] = pix[1:] != pix[:-1]
+    return pix[first], zz[first], tri_id[first]
+
+
+def _zbuffer(px, py, pz, w, h):
+    """(w h,) int: the nearest triangle at each pixel (row-major), -1 for none.
+
+    Triangles whose bounding box covers a quarter of the picture or more are
+    left out; the rest are drawn in chunks of bounded pixel count (memory).
+    """
     x0 = np.clip(np.floor(px.min(1)).astype(np.int64), 0, w - 1)
     x1 = np.clip(np.ceil(px.max(1)).astype(np.int64), 0, w - 1)
     y0 = np.clip(np.floor(py.min(1)).astype(np.int64), 0, h - 1)
     y1 = np.clip(np.ceil(py.max(1)).astype(np.int64), 0, h - 1)
     bw = x1 - x0 + 1
-    bh = y1 - y0 + 1
-    area = bw * bh
+    area = bw * (y1 - y0 + 1)
     keep = (area > 0) & (area < w * h // 4)
     best = np.full(w * h, -np.inf)
     owner = np.full(w * h, -1, np.int64)
     idx_all = np.flatnonzero(keep)
-    # process in chunks to bound memory
     chunk_pixels = 4_000_000
     start = 0
     cum = np.cumsum(area[idx_all])
     while start < len(idx_all):
         base = cum[start - 1] if start else 0
-        stop = int(np.searchsorted(cum, base + chunk_pixels, side="right"))
-        stop = max(stop, start + 1)
-        ids = idx_all[start:stop]
-        a = area[ids]
-        rep = np.repeat(ids, a)
-        off = np.arange(len(rep)) - np.repeat(np.cumsum(a) - a, a)
-        qx = x0[rep] + off % bw[rep]
-        qy = y0[rep] + off // bw[rep]
-        cx, cy = qx + 0.5, qy + 0.5
-        ax, ay = px[rep, 0], py[rep, 0]
-        bx, by = px[rep, 1], py[rep, 1]
-        ex, ey = px[rep, 2], py[rep, 2]
-        den = (by - ey) * (ax - ex) + (ex - bx) * (ay - ey)
-        ok = np.abs(den) > 1e-12
-        den = np.where(ok, den, 1.0)
-        l1 = ((by - ey) * (cx - ex) + (ex - bx) * (cy - ey)) / den
-        l2 = ((ey - ay) * (cx - ex) + (ax - ex) * (cy - ey)) / den
-        l3 = 1 - l1 - l2
-        eps = -1e-6
-        inside = ok & (l1 >= eps) & (l2 >= eps) & (l3 >= eps)
-        zz = l1 * pz[rep, 0] + l2 * pz[rep, 1] + l3 * pz[rep, 2]
-        pix = (qy * w + qx)[inside]
-        zz = zz[inside]
-        tri_id = rep[inside]
-        order = np.lexsort((-zz, pix))
-        pix, zz, tri_id = pix[order], zz[order], tri_id[order]
-        first = np.ones(len(pix), bool)
-        first[1:] = pix[1:] != pix[:-1]
-        pix, zz, tri_id = pix[first], zz[first], tri_id[first]
+        stop = max(int(np.searchsorted(cum, base + chunk_pixels, side="right")), start + 1)
+        pix, zz, tri_id = _covered(idx_all[start:stop], px, py, pz, x0, y0, bw, area, w)
         better = zz > best[pix]
         best[pix[better]] = zz[better]
         owner[pix[better]] = tri_id[better]
         start = stop
+    return owner
+
+
+def rasterise(tris, colours, size=(960, 720), view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
+    """RGB image (h, w, 3) float of triangles (K, 3, 3) with per-triangle colours (K, 3)."""
+    w, h = size
+    img = np.tile(BACKGROUND, (h, w, 1))
+    if len(tris) == 0:
+        return img
+    d, right, up2 = _camera(view, up)
+    px, py, pz = _project(tris, w, h, d, right, up2)
+    col = _shaded(tris, colours, d, right, up2)
+    owner = _zbuffer(px, py, pz, w, h)
     hit = owner >= 0
     flat = img.reshape(-1, 3)
     flat[hit] = col[owner[hit]]

@@ -109,7 +109,7 @@ def groups(sizes):
     return [(int(s), np.flatnonzero(sizes == s)) for s in np.unique(sizes)]
 
 
-def _blossom_tables(mults_list):
+def blossom_tables(mults_list):
     """Bezier rows (n_poles, 4) and blossom weights (n_poles, 4) giving each B-spline pole, for many
     multiplicity patterns; the missing ones are computed in one numpy pass.
 
@@ -248,7 +248,7 @@ def bezier_to_bspline_lines(B, mults, counts):
     """
     B = np.asarray(B, dtype=np.float64)
     L = B.shape[0]
-    tables = _blossom_tables(mults)
+    tables = blossom_tables(mults)
     N = max((len(r) for r, _ in tables), default=0)
     rows = np.zeros((L, N, 4), np.int64)
     W = np.zeros((L, N, 4))

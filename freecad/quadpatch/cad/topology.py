@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from .netround import coarse_quantum, round_net
 from .netround import prepare as prepare_netround
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_nets
-from .splines import _blossom_tables, bezier_to_bspline_lines, groups
+from .splines import bezier_to_bspline_lines, blossom_tables, groups
 
 
 @dataclass
@@ -451,93 +451,192 @@ def _shells(seg_uses, split, seg_kl, face_fwd, n_faces):
     return comp_faces, comp_closed, counts
 
 
-def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
-             handle_scale: float = 1.0) -> Assembly:
-    """Decide the faces, edges and vertices of the result and write them as BRep text."""
-    _check(dec, degree)
+@dataclass
+class _Part:
+    """The mesh of one :func:`assemble` call and what is measured of it once.
+
+    vertices : (n, 3) float
+    triangles : (m, 3) int
+    normals : (m, 3) float, each triangle's normal times twice its area
+    centre : (3,) float, the bounding box's centre
+    centred : (n, 3) float, vertices - centre: volumes are summed about the
+        centre, as about the origin a part far from it would lose all its
+        digits to cancellation
+    diagonal : float, the bounding box's diagonal
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    normals: np.ndarray
+    centre: np.ndarray
+    centred: np.ndarray
+    diagonal: float
+
+
+def _part(dec: Decomposition) -> _Part:
+    """The decomposition's mesh as float and int arrays, with its normals, centre and size."""
     V = np.ascontiguousarray(dec.vertices, dtype=np.float64)
     T = np.ascontiguousarray(dec.triangles, dtype=np.int64)
-    nv = len(V)
-    diag = float(np.linalg.norm(V.max(0) - V.min(0))) if nv else 0.0
-    # volumes are summed about the part's centre: about the origin, a part far
-    # from it would lose all its digits to cancellation
-    centre = (V.max(0) + V.min(0)) / 2 if nv else np.zeros(3)
-    Vc = V - centre
-    leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
-    edges = build_mesh_edges(V, T, straight_triangles=leftover, degree=degree,
-                             grids=[(p.grid, p.periodic) for p in dec.patches], handle_scale=handle_scale)
+    diag = float(np.linalg.norm(V.max(0) - V.min(0))) if len(V) else 0.0
+    centre = (V.max(0) + V.min(0)) / 2 if len(V) else np.zeros(3)
     fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]) if len(T) else np.zeros((0, 3))
+    return _Part(vertices=V, triangles=T, normals=fn, centre=centre, centred=V - centre, diagonal=diag)
 
-    patches = list(dec.patches)
-    nets = patch_nets([p.grid for p in patches], V, edges, degree, [p.periodic for p in patches], scale=handle_scale)
 
+@dataclass
+class _Faces:
+    """The faces of the result: patch f is face f, leftover triangle i is face n_patches + i.
+
+    patches : the decomposition's patches
+    tri_faces : (k,) int, the mesh triangle of each triangle face
+    tri_corners : (k, 3) int, its corners
+    skipped : leftover triangles left out because they are degenerate
+    """
+
+    patches: list
+    tri_faces: np.ndarray
+    tri_corners: np.ndarray
+    skipped: List[int]
+
+    @property
+    def n_patches(self) -> int:
+        return len(self.patches)
+
+    @property
+    def count(self) -> int:
+        return len(self.patches) + len(self.tri_faces)
+
+
+def _faces(dec: Decomposition, part: _Part, leftover: np.ndarray, keep_triangles: bool) -> _Faces:
+    """The patches and the leftover triangles worth a face (not degenerate); MeshError if there is none."""
+    T = part.triangles
     skipped: List[int] = []
     tri_faces = np.zeros(0, np.int64)
     if keep_triangles and len(leftover):
         degen = np.zeros(len(T), bool)
         if len(dec.degenerate_triangles):
             degen[np.asarray(dec.degenerate_triangles, dtype=np.int64)] = True
-        area2 = np.linalg.norm(fn[leftover], axis=1)
+        area2 = np.linalg.norm(part.normals[leftover], axis=1)
         tl = T[leftover]
         distinct = (tl[:, 0] != tl[:, 1]) & (tl[:, 1] != tl[:, 2]) & (tl[:, 0] != tl[:, 2])
-        ok = ~degen[leftover] & distinct & (area2 > (1e-12 * diag) ** 2)
+        ok = ~degen[leftover] & distinct & (area2 > (1e-12 * part.diagonal) ** 2)
         tri_faces = leftover[ok]
         skipped = [int(t) for t in leftover[~ok]]
-    n_p = len(patches)
-    n_faces = n_p + len(tri_faces)
-    if n_faces == 0:
+    faces = _Faces(patches=list(dec.patches), tri_faces=tri_faces, tri_corners=T[tri_faces], skipped=skipped)
+    if faces.count == 0:
         if len(skipped) and len(skipped) == len(T):
             raise MeshError(f"all {len(T)} triangles of the mesh are degenerate (a repeated corner or no area), "
                             "so there is no surface to build")
         if not keep_triangles and len(leftover):
             raise MeshError("no triangle pair forms a patch, and leftover triangles were left out: nothing to build")
         raise MeshError("the decomposition has no patches and no leftover triangles to build faces from")
+    return faces
 
-    # ---- face sides -----------------------------------------------------
-    # every face side is a run of mesh edges flat_a[i] -> flat_b[i] in flat arrays;
-    # per side: its face, and its (u, v) origin and direction (patches) or
-    # which of its triangle's sides it is (triangles)
-    side_seqs = []
-    side_o = []
-    side_d = []
-    corners = []
-    for f, p in enumerate(patches):
+
+@dataclass
+class _Sides:
+    """Every face side as a run of mesh edges: 4 per patch first, then 3 per triangle face.
+
+    flat_a, flat_b, flat_e : (p,) int, position j runs mesh edge flat_e[j] from
+        vertex flat_a[j] to vertex flat_b[j]
+    starts : (s + 1,) int, side i holds positions starts[i] .. starts[i + 1] - 1
+    face : (s,) int, the face of each side
+    origin, step : (s, 2) int, a patch side's (u, v) start and direction (0 for triangles)
+    n_patch_sides : int, the sides before the triangles'
+    is_break : (n,) bool, the vertices where the boundary network is cut
+        (face corners and vertices where it branches)
+    """
+
+    flat_a: np.ndarray
+    flat_b: np.ndarray
+    flat_e: np.ndarray
+    starts: np.ndarray
+    face: np.ndarray
+    origin: np.ndarray
+    step: np.ndarray
+    n_patch_sides: int
+    is_break: np.ndarray
+
+
+def _sides(faces: _Faces, edges: MeshEdges, nv: int) -> _Sides:
+    """The face sides in flat arrays, and the break vertices they are cut at."""
+    side_seqs, side_o, side_d, corners = [], [], [], []
+    for p in faces.patches:
         g = np.asarray(p.grid, dtype=np.int64)
         m, n = g.shape[0] - 1, g.shape[1] - 1
         side_seqs.extend((g[:, 0], g[m, :], g[::-1, n], g[0, ::-1]))
         side_o.extend(((0, 0), (m, 0), (m, n), (0, n)))
         side_d.extend(((1, 0), (0, 1), (-1, 0), (0, -1)))
         corners.extend((g[0, 0], g[m, 0], g[m, n], g[0, n]))
-    tri_v = T[tri_faces]
-    n_ps = len(side_seqs)                      # patch sides come first, then 3 per triangle
-    side_face = np.concatenate([np.repeat(np.arange(n_p), 4), np.repeat(np.arange(n_p, n_faces), 3)]).astype(np.int64)
-    pad = np.zeros((3 * len(tri_faces), 2), np.int64)
-    side_o = np.concatenate([np.asarray(side_o, dtype=np.int64).reshape(-1, 2), pad])
-    side_d = np.concatenate([np.asarray(side_d, dtype=np.int64).reshape(-1, 2), pad])
-    lens = np.array([len(q) - 1 for q in side_seqs] + [1] * (3 * len(tri_faces)), dtype=np.int64)
-    starts_ = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+    tri_v = faces.tri_corners
+    n_p, k = faces.n_patches, len(faces.tri_faces)
+    side_face = np.concatenate([np.repeat(np.arange(n_p), 4), np.repeat(np.arange(n_p, faces.count), 3)]).astype(np.int64)
+    pad = np.zeros((3 * k, 2), np.int64)
+    lens = np.array([len(q) - 1 for q in side_seqs] + [1] * (3 * k), dtype=np.int64)
     flat_a = np.concatenate([q[:-1] for q in side_seqs] + [tri_v.ravel()]).astype(np.int64)
     flat_b = np.concatenate([q[1:] for q in side_seqs] + [tri_v[:, [1, 2, 0]].ravel()]).astype(np.int64)
     flat_e = edges.lookup(flat_a, flat_b)
-    used = np.unique(flat_e)
-    deg = np.bincount(edges.ends[used].ravel(), minlength=nv)
+    deg = np.bincount(edges.ends[np.unique(flat_e)].ravel(), minlength=nv)
     is_break = deg != 2
     is_break[np.asarray(corners, dtype=np.int64)] = True
     is_break[tri_v.ravel()] = True
+    return _Sides(flat_a=flat_a, flat_b=flat_b, flat_e=flat_e,
+                  starts=np.concatenate([[0], np.cumsum(lens)]).astype(np.int64), face=side_face,
+                  origin=np.concatenate([np.asarray(side_o, dtype=np.int64).reshape(-1, 2), pad]),
+                  step=np.concatenate([np.asarray(side_d, dtype=np.int64).reshape(-1, 2), pad]),
+                  n_patch_sides=len(side_seqs), is_break=is_break)
 
-    # ---- segments and their uses ---------------------------------------
-    pieces = _pieces(flat_a, flat_b, flat_e, starts_, is_break, len(edges.keys))
+
+@dataclass
+class _Segments:
+    """The boundary network cut into segments (one 3D curve each), and their uses by the faces.
+
+    verts : (sum(k + 1),) int, every segment's vertices in canonical order, concatenated
+    mesh_edges : (sum(k),) int, every segment's mesh edges, concatenated
+    k : (n_seg,) int, mesh edges per segment
+    uses : per segment, [(face, same direction as the segment, pcurve)]; pcurve
+        ("uv", (u, v) origin, (du, dv)) on a patch, ("tri", side, same) on a triangle
+    face_uses : per face, [(segment, same direction, index in uses[segment])] in wire order
+    split : {segment: [[use index, ...] per BRep edge]} for the non-manifold
+        segments (see :func:`_split_nonmanifold`)
+    """
+
+    verts: np.ndarray
+    mesh_edges: np.ndarray
+    k: np.ndarray
+    uses: List[list]
+    face_uses: List[list]
+    split: Dict[int, list]
+
+    @property
+    def count(self) -> int:
+        return len(self.k)
+
+    @property
+    def vert_offsets(self) -> np.ndarray:
+        """(n_seg + 1,) int: segment s's vertices are verts[vert_offsets[s]:vert_offsets[s + 1]]."""
+        return np.concatenate([[0], np.cumsum(self.k + 1)]).astype(np.int64)
+
+    @property
+    def edge_offsets(self) -> np.ndarray:
+        """(n_seg + 1,) int: segment s's mesh edges are mesh_edges[edge_offsets[s]:edge_offsets[s + 1]]."""
+        return np.concatenate([[0], np.cumsum(self.k)]).astype(np.int64)
+
+
+def _segments(sides: _Sides, faces: _Faces, part: _Part, n_edges: int) -> _Segments:
+    """The sides cut into pieces, matched into segments, each piece one use of its segment by a face."""
+    pieces = _pieces(sides.flat_a, sides.flat_b, sides.flat_e, sides.starts, sides.is_break, n_edges)
     if pieces is None:
         raise MeshError("the patches' sides do not meet along whole segments; the decomposition is inconsistent")
     p_side, p_seg, p_same, p_s0, p_s1, all_v, all_e, seg_k = pieces
-    n_seg = len(seg_k)
-    p_face = side_face[p_side]
+    n_ps = sides.n_patch_sides
+    p_face = sides.face[p_side]
     p_tri = p_side >= n_ps
     sel = np.where(p_same, p_s0, p_s1)
-    p_o = side_o[p_side] + sel[:, None] * side_d[p_side]
-    p_d = np.where(p_same[:, None], 1, -1) * side_d[p_side]
-    seg_uses: List[list] = [[] for _ in range(n_seg)]
-    face_uses: List[list] = [[] for _ in range(n_faces)]
+    p_o = sides.origin[p_side] + sel[:, None] * sides.step[p_side]
+    p_d = np.where(p_same[:, None], 1, -1) * sides.step[p_side]
+    seg_uses: List[list] = [[] for _ in range(len(seg_k))]
+    face_uses: List[list] = [[] for _ in range(faces.count)]
     for f, seg, same, tri, side, ox, oy, dx, dy in zip(
             p_face.tolist(), p_seg.tolist(), p_same.tolist(), p_tri.tolist(), p_side.tolist(),
             p_o[:, 0].tolist(), p_o[:, 1].tolist(), p_d[:, 0].tolist(), p_d[:, 1].tolist()):
@@ -547,17 +646,26 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
             pc = ("uv", (float(ox), float(oy)), (float(dx), float(dy)))
         face_uses[f].append((seg, same, len(seg_uses[seg])))
         seg_uses[seg].append((f, same, pc))
-    split = _split_nonmanifold(seg_uses, n_faces, _EdgeFan(
-        V, T, [p.triangles for p in patches], tri_faces, all_v, seg_k))
+    fan = _EdgeFan(part.vertices, part.triangles, [p.triangles for p in faces.patches], faces.tri_faces, all_v, seg_k)
+    split = _split_nonmanifold(seg_uses, faces.count, fan)
+    return _Segments(verts=all_v, mesh_edges=all_e, k=seg_k, uses=seg_uses, face_uses=face_uses, split=split)
 
-    # ---- patch face orientation from the mesh's own triangles -------------
-    face_fwd = np.ones(n_faces, bool)
-    # volume of each face's triangles wound the way the face's surface is (for the mesh volume)
-    face_tri_volume = np.zeros(n_faces)
-    # (all patches at once; each patch's sums are taken over its own slice, as alone;
-    # _check_cover made sure every patch has its 2 m n triangles, cell by cell)
+
+def _triangle_orientation(faces: _Faces, part: _Part):
+    """Each face's first guess of orientation from the mesh's own triangles, and their volume.
+
+    Returns face_fwd : (faces,) bool, True where a patch's surface normal
+    agrees with most of its triangles' (triangle faces: always); and
+    face_tri_volume : (faces,) float, the signed volume (about the centre)
+    of each face's triangles wound the way its surface is.  All patches at
+    once, each patch's sums taken over its own slice as alone
+    (_check_cover made sure every patch has its 2 m n triangles, cell by cell).
+    """
+    V, T, Vc = part.vertices, part.triangles, part.centred
+    face_fwd = np.ones(faces.count, bool)
+    face_tri_volume = np.zeros(faces.count)
     whole = [(f, np.asarray(p.grid, dtype=np.int64), np.asarray(p.triangles, dtype=np.int64).ravel())
-             for f, p in enumerate(patches)]
+             for f, p in enumerate(faces.patches)]
     if whole:
         cells = [(g.shape[0] - 1) * (g.shape[1] - 1) for _, g, _ in whole]
         c00 = np.concatenate([g[:-1, :-1].ravel() for _, g, _ in whole])
@@ -566,210 +674,341 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
         c10 = np.concatenate([g[1:, :-1].ravel() for _, g, _ in whole])
         tris = np.concatenate([t for _, _, t in whole])
         cell_n = np.cross(V[c11] - V[c00], V[c01] - V[c10])
-        agree = np.einsum("ik,itk->it", cell_n, fn[tris.reshape(-1, 2)])
+        agree = np.einsum("ik,itk->it", cell_n, part.normals[tris.reshape(-1, 2)])
         tv = np.where(agree >= 0, 1.0, -1.0) * _signed_volumes(Vc, T[tris]).reshape(-1, 2)
         o = 0
         for (f, _, _), c in zip(whole, cells):
             face_fwd[f] = float(agree[o:o + c].sum()) >= 0.0
             face_tri_volume[f] = float(tv[o:o + c].sum())
             o += c
-    if len(tri_faces):
-        face_tri_volume[n_p:] = _signed_volumes(Vc, T[tri_faces])
+    if len(faces.tri_faces):
+        face_tri_volume[faces.n_patches:] = _signed_volumes(Vc, T[faces.tri_faces])
+    return face_fwd, face_tri_volume
 
-    # ---- orientation propagated across shared edges ------------------------
-    # The triangles' orientation is only a first guess: each face is turned so
-    # that every shared edge is run in opposite directions by its two faces,
-    # whatever the input's winding; a closed component is finally turned
-    # outwards by the sign of the volume it encloses.
-    tri_guess = face_fwd.copy()
-    _propagate_orientation(face_fwd, seg_uses, split)
-    reoriented = int(np.count_nonzero(face_fwd != tri_guess))
 
-    # ---- components -----------------------------------------------------
-    seg_kl = seg_k.tolist()
-    comp_faces, comp_closed, counts = _shells(seg_uses, split, seg_kl, face_fwd, n_faces)
+@dataclass
+class _TrianglePlanes:
+    """Where each triangle face's (u, v) parameters come from: uv = ((p - origin) @ x, (p - origin) @ y).
 
-    # ---- write the BRep text ------------------------------------------
-    tol = brep_tolerance(V)
-    bt = BrepText(tol=tol, quantum=pole_quantum(diag, tol) if degree == 3 else 0.0)
-    surf_of_face = [0] * n_faces
-    coarse = coarse_quantum(diag, bt.quantum)
+    origin, x, y : (k, 3) float, one row per triangle face
+    """
+
+    origin: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+
+def _write_patch_surfaces(bt: BrepText, nets: List[SurfaceNet], faces: _Faces, V, coarse: float) -> List[int]:
+    """Each patch net rounded (to bt.quantum at its sides and central poles, else coarse) and written.
+
+    ``nets`` is changed in place to the rounded nets; returns the surface handle of each patch.
+    """
     if coarse > 0:
         prepare_netround([m for net in nets for m in (net.umults, net.vmults)])
+    surfaces = []
     for f, net in enumerate(nets):
-        # rounded to bt.quantum (sides, central poles) and coarse (the rest); as it is without rounding
-        nets[f] = net = round_net(net, V[np.asarray(patches[f].grid, dtype=np.int64)], bt.quantum, coarse)
-        surf_of_face[f] = bt.bspline_surface(net)
-    tri_X = tri_Y = None
-    if len(tri_faces):
-        # plane of each leftover triangle: origin at its first corner, x along its first side
-        a, b, c = V[tri_v[:, 0]], V[tri_v[:, 1]], V[tri_v[:, 2]]
-        X = b - a
-        X /= np.linalg.norm(X, axis=1)[:, None]
-        N = np.cross(b - a, c - a)
-        N /= np.linalg.norm(N, axis=1)[:, None]
-        Y = np.cross(N, X)
-        if diag < TINY_PART:
-            # A plane is parametrised in model units, so on a tiny part its
-            # triangles are ~1e-9 across in (u, v) and OpenCASCADE's 2D checks
-            # (absolute, Precision::PConfusion) misjudge their wires.  There each
-            # triangle lies on the flat degree-1 B-spline a + u (b - a) + v (c - a),
-            # whose (u, v) triangle is (0,0) (1,0) (0,1) at any scale.
-            for k in range(len(tri_faces)):
-                P = bt.rounded(np.array([[a[k], c[k]], [b[k], b[k] + c[k] - a[k]]]))
-                surf_of_face[n_p + k] = bt.bspline_surface(SurfaceNet(
-                    degree=1, poles=P, umults=[2, 2], vmults=[2, 2], uknots=[0.0, 1.0], vknots=[0.0, 1.0],
-                    uperiodic=False, vperiodic=False))
-            # (u, v) of a point in the triangle's plane: the rows of M's pseudo-inverse
-            inv = np.linalg.pinv(np.stack([b - a, c - a], axis=2))     # (K, 2, 3)
-            tri_X, tri_Y = inv[:, 0, :], inv[:, 1, :]
-        else:
-            first = bt.planes_many(a, N, X, Y)
-            surf_of_face[n_p:] = range(first, first + len(tri_faces))
-            tri_X, tri_Y = X, Y
+        nets[f] = net = round_net(net, V[np.asarray(faces.patches[f].grid, dtype=np.int64)], bt.quantum, coarse)
+        surfaces.append(bt.bspline_surface(net))
+    return surfaces
 
-    # every segment's curve data at once: inner control points and C1 joins
-    v_off = np.concatenate([[0], np.cumsum(seg_k + 1)]).astype(np.int64)
-    e_off = np.concatenate([[0], np.cumsum(seg_k)]).astype(np.int64)
+
+def _write_triangle_surfaces(bt: BrepText, faces: _Faces, V, diag: float):
+    """The surface of each triangle face, and its (u, v) parametrisation (None without triangles).
+
+    A plane with its origin at the first corner and x along the first side.
+    A plane is parametrised in model units, so on a tiny part (diagonal below
+    TINY_PART) its triangles are ~1e-9 across in (u, v) and OpenCASCADE's 2D
+    checks (absolute, Precision::PConfusion) misjudge their wires.  There each
+    triangle lies on the flat degree-1 B-spline a + u (b - a) + v (c - a),
+    whose (u, v) triangle is (0,0) (1,0) (0,1) at any scale.
+    """
+    tri_v = faces.tri_corners
+    if not len(tri_v):
+        return [], None
+    a, b, c = V[tri_v[:, 0]], V[tri_v[:, 1]], V[tri_v[:, 2]]
+    X = b - a
+    X /= np.linalg.norm(X, axis=1)[:, None]
+    N = np.cross(b - a, c - a)
+    N /= np.linalg.norm(N, axis=1)[:, None]
+    Y = np.cross(N, X)
+    if diag >= TINY_PART:
+        first = bt.planes_many(a, N, X, Y)
+        return list(range(first, first + len(tri_v))), _TrianglePlanes(a, X, Y)
+    surfaces = []
+    for k in range(len(tri_v)):
+        P = bt.rounded(np.array([[a[k], c[k]], [b[k], b[k] + c[k] - a[k]]]))
+        surfaces.append(bt.bspline_surface(SurfaceNet(
+            degree=1, poles=P, umults=[2, 2], vmults=[2, 2], uknots=[0.0, 1.0], vknots=[0.0, 1.0],
+            uperiodic=False, vperiodic=False)))
+    # (u, v) of a point in the triangle's plane: the rows of M's pseudo-inverse
+    inv = np.linalg.pinv(np.stack([b - a, c - a], axis=2))     # (K, 2, 3)
+    return surfaces, _TrianglePlanes(a, inv[:, 0, :], inv[:, 1, :])
+
+
+@dataclass
+class _Curves:
+    """Every segment's 3D curve: a B-spline with knots 0, 1, ..., k (one span per mesh edge).
+
+    poles : per segment, (p, 3) float
+    degrees : per segment, 1 (polyline) or 3
+    mults : per segment, the k + 1 knot multiplicities
+    first : the handle of segment 0's curve (segment s's is first + s)
+    """
+
+    poles: List[np.ndarray]
+    degrees: List[int]
+    mults: List[list]
+    first: int = 0
+
+
+def _segment_beziers(segs: _Segments, edges: MeshEdges, V, degree: int):
+    """Every segment's mesh-edge Bezier pieces strung together, and how its joins meet.
+
+    Returns (curved, bezier, bezier_offsets, mults, continuity):
+    curved : (n_seg,) bool, False where all the segment's edges are straight (or degree 1);
+    bezier : (sum(3 k + 1), 3) float, the Bezier poles, segment s at
+    bezier[bezier_offsets[s]:bezier_offsets[s + 1]]; mults : (sum(k + 1),)
+    int as a list, the knot multiplicities (4 at the ends, 3 - continuity at
+    the joins: C1 joins at multiplicity 2, C2 at 1, as in the surfaces);
+    continuity : (sum(k + 1),) int, splines.C0/C1/C2 at each vertex (0 at the ends).
+    """
+    all_v, seg_k, n_seg = segs.verts, segs.k, segs.count
+    v_off, e_off = segs.vert_offsets, segs.edge_offsets
     not_last = np.ones(len(all_v), bool)
     not_last[v_off[1:] - 1] = False
     pa = all_v[not_last]
     pb = all_v[np.flatnonzero(not_last) + 1]
     all_ctrl = edges.controls(pa, pb) if len(pa) else np.zeros((0, 2, 3))
-    all_straight = edges.linear[all_e]
     interior = not_last.copy()
     interior[v_off[:-1]] = False
     ii = np.flatnonzero(interior)
     all_cont = np.zeros(len(all_v), np.int64)
     if degree == 3 and len(ii):
         all_cont[ii] = edges.continuity(all_v[ii - 1], all_v[ii], all_v[ii + 1])
-
-    # every segment's 3D curve: the polyline where all its edges are straight,
-    # else the canonical Bezier pieces, C1 joins at multiplicity 2 and C2 joins
-    # at 1 (as in the surfaces)
-    VA = V[all_v]
     if degree == 1 or n_seg == 0:
         curved = np.zeros(n_seg, bool)
     else:
-        curved = ~np.logical_and.reduceat(all_straight, e_off[:-1])
+        curved = ~np.logical_and.reduceat(edges.linear[segs.mesh_edges], e_off[:-1])
     cmult = 3 - all_cont
     cmult[v_off[:-1]] = 4
     cmult[v_off[1:] - 1] = 4
-    cmult = cmult.tolist()
     b_off = np.concatenate([[0], np.cumsum(3 * seg_k + 1)]).astype(np.int64)
     BZ = np.empty((int(b_off[-1]), 3))
     sv = np.repeat(np.arange(n_seg), seg_k + 1)
-    BZ[b_off[sv] + 3 * (np.arange(len(all_v)) - v_off[sv])] = VA
+    BZ[b_off[sv] + 3 * (np.arange(len(all_v)) - v_off[sv])] = V[all_v]
     se = np.repeat(np.arange(n_seg), seg_k)
-    at = b_off[se] + 3 * (np.arange(len(all_e)) - e_off[se])
+    at = b_off[se] + 3 * (np.arange(len(segs.mesh_edges)) - e_off[se])
     BZ[at + 1] = all_ctrl[:, 0]
     BZ[at + 2] = all_ctrl[:, 1]
+    return curved, BZ, b_off, cmult.tolist(), all_cont
+
+
+def _segment_curves(segs: _Segments, edges: MeshEdges, V, degree: int) -> _Curves:
+    """Every segment's 3D curve: the polyline where all its edges are straight, else its Bezier pieces.
+
+    A curved segment with a C1 or C2 join is converted to the B-spline of
+    those knot multiplicities (fewer poles); one without stays Bezier.
+    """
+    curved, BZ, b_off, cmult, all_cont = _segment_beziers(segs, edges, V, degree)
+    v_off = segs.vert_offsets
+    n_seg = segs.count
     convert = curved & (np.maximum.reduceat(all_cont, v_off[:-1]) >= 1) if n_seg else curved
     converted = {}
     to_convert = np.flatnonzero(convert)
-    _blossom_tables([cmult[v_off[s]:v_off[s + 1]] for s in to_convert])    # every table in one pass
-    for k, pos in groups(np.asarray(seg_k)[to_convert]):
+    blossom_tables([cmult[v_off[s]:v_off[s + 1]] for s in to_convert])    # every table in one pass
+    for k, pos in groups(np.asarray(segs.k)[to_convert]):
         idx = to_convert[pos].tolist()
         ms = [cmult[v_off[s]:v_off[s + 1]] for s in idx]
         P = bezier_to_bspline_lines(np.stack([BZ[b_off[s]:b_off[s + 1]] for s in idx]), ms, [1] * len(idx))
         for t, s in enumerate(idx):
             converted[s] = P[t, :sum(ms[t]) - 4]
-    seg_poles, seg_deg, seg_mults = [], [], []
-    vo, bo, kl, cl = v_off.tolist(), b_off.tolist(), seg_kl, curved.tolist()
+    curves = _Curves([], [], [])
+    VA = V[segs.verts]
+    vo, bo, kl, cl = v_off.tolist(), b_off.tolist(), segs.k.tolist(), curved.tolist()
     for s in range(n_seg):
         k = kl[s]
         if not cl[s]:
-            seg_poles.append(VA[vo[s]:vo[s + 1]])
-            seg_deg.append(1)
-            seg_mults.append([2] + [1] * (k - 1) + [2])
+            curves.poles.append(VA[vo[s]:vo[s + 1]])
+            curves.degrees.append(1)
+            curves.mults.append([2] + [1] * (k - 1) + [2])
         else:
-            seg_poles.append(converted[s] if s in converted else BZ[bo[s]:bo[s + 1]])
-            seg_deg.append(3)
-            seg_mults.append(cmult[vo[s]:vo[s + 1]])
-    first_curve = bt.bspline_curves_many(
-        seg_deg, np.concatenate(seg_poles) if n_seg else np.zeros((0, 3)), [len(p) for p in seg_poles], seg_mults)
+            curves.poles.append(converted[s] if s in converted else BZ[bo[s]:bo[s + 1]])
+            curves.degrees.append(3)
+            curves.mults.append(cmult[vo[s]:vo[s + 1]])
+    return curves
 
-    # one vertex per segment end, written in order of first use
-    ends2 = np.stack([all_v[v_off[:-1]], all_v[v_off[1:] - 1]], axis=1).ravel()
+
+def _write_vertices(bt: BrepText, segs: _Segments, V) -> list:
+    """One BRep vertex per segment end, written in order of first use; (2 n_seg,) handles, both ends of each."""
+    v_off = segs.vert_offsets
+    ends2 = np.stack([segs.verts[v_off[:-1]], segs.verts[v_off[1:] - 1]], axis=1).ravel()
     uniq, first_use, which = np.unique(ends2, return_index=True, return_inverse=True)
     by_use = np.argsort(first_use, kind="stable")
     handles = bt.vertices_many(V[uniq[by_use]])
     rank = np.empty(len(uniq), np.int64)
     rank[by_use] = np.arange(len(uniq))
-    vh = [handles[i] for i in rank[which].tolist()]
+    return [handles[i] for i in rank[which].tolist()]
 
-    def pcurve(seg, f, pc):
+
+@dataclass
+class _Writer:
+    """What the BRep edges are written from.
+
+    bt : the BRep text being written; segs, curves : the segments and their 3D curves;
+    surfaces : (faces,) surface handle per face; planes : the triangle faces' (u, v)
+    (None without triangle faces); n_patches : faces below it are patches.
+    """
+
+    bt: BrepText
+    segs: _Segments
+    curves: _Curves
+    surfaces: List[int]
+    planes: Optional[_TrianglePlanes]
+    n_patches: int
+
+    def pcurve(self, seg: int, f: int, pc) -> int:
+        """The 2D curve of a segment on face f: an iso-line of a patch, or on a triangle
+        the 3D curve's own poles in its plane (the same curve, parameter for parameter)."""
         if pc[0] == "uv":
-            return bt.line2d(pc[1], pc[2])
-        # the 3D curve's own poles in the triangle's plane: the same curve,
-        # parameter for parameter
-        t = f - n_p
-        rel = seg_poles[seg] - V[tri_v[t, 0]]
+            return self.bt.line2d(pc[1], pc[2])
+        c, t = self.curves, f - self.n_patches
+        rel = c.poles[seg] - self.planes.origin[t]
         uv = np.empty((len(rel), 2))
-        uv[:, 0] = rel @ tri_X[t]
-        uv[:, 1] = rel @ tri_Y[t]
-        return bt.bspline_curve2d(seg_deg[seg], uv, range(kl[seg] + 1), seg_mults[seg])
+        uv[:, 0] = rel @ self.planes.x[t]
+        uv[:, 1] = rel @ self.planes.y[t]
+        return self.bt.bspline_curve2d(c.degrees[seg], uv, range(int(self.segs.k[seg]) + 1), c.mults[seg])
 
-    use_edge = [[None] * len(uses) for uses in seg_uses]    # BRep edge of each use of each segment
-    for seg, uses, ks in _brep_edges(seg_uses, split):
+    def edge_pcurves(self, seg: int, uses: list):
+        """(pcurves, seams) of one BRep edge: [(pcurve, surface)] and [(pcurve, pcurve, surface)]
+        for a face that runs it twice (both ways: its forward use first)."""
         if len(uses) == 2 and uses[0][0] != uses[1][0]:      # the usual case: two faces
             (fa, _, pa_), (fb, _, pb_) = uses
-            pcs = [(pcurve(seg, fa, pa_), surf_of_face[fa]), (pcurve(seg, fb, pb_), surf_of_face[fb])]
-            seams = []
+            return [(self.pcurve(seg, fa, pa_), self.surfaces[fa]), (self.pcurve(seg, fb, pb_), self.surfaces[fb])], []
+        pcs, seams = [], []
+        by_face: Dict[int, list] = {}
+        for use in uses:
+            by_face.setdefault(use[0], []).append(use)
+        for f, fuses in by_face.items():
+            ids = [self.pcurve(seg, f, pc) for (_, same, pc) in sorted(fuses, key=lambda u: not u[1])]
+            if len(ids) == 2:
+                seams.append((ids[0], ids[1], self.surfaces[f]))
+            else:
+                pcs.extend((i, self.surfaces[f]) for i in ids)
+        return pcs, seams
+
+    def edges(self, vertex_handles: list) -> List[list]:
+        """Every BRep edge written; returns the BRep edge of each use of each segment."""
+        use_edge = [[None] * len(uses) for uses in self.segs.uses]
+        kl = self.segs.k.tolist()
+        for seg, uses, ks in _brep_edges(self.segs.uses, self.segs.split):
+            pcs, seams = self.edge_pcurves(seg, uses)
+            handle = self.bt.edge(self.curves.first + seg, 0.0, float(kl[seg]), vertex_handles[2 * seg],
+                                  vertex_handles[2 * seg + 1], pcs, seams)
+            for k in ks:
+                use_edge[seg][k] = handle
+        return use_edge
+
+    def faces(self, use_edge: List[list]) -> list:
+        """Every face written with its wire; returns the face handles."""
+        out = []
+        for f, fuses in enumerate(self.segs.face_uses):
+            w = self.bt.wire([(use_edge[seg][k], same) for seg, same, k in fuses])
+            out.append(self.bt.face(self.surfaces[f], w))
+        return out
+
+
+def _enclosed_volume(faces_of_comp, face_fwd, nets, faces: _Faces, part: _Part) -> float:
+    """Signed volume enclosed by a closed component's faces (about the part's centre), exact per cell."""
+    enclosed = 0.0
+    n_p = faces.n_patches
+    for f in faces_of_comp:
+        sign = 1.0 if face_fwd[f] else -1.0
+        if f < n_p:
+            enclosed += sign * net_flux_volume(nets[f], origin=part.centre)
         else:
-            pcs, seams = [], []
-            by_face: Dict[int, list] = {}
-            for use in uses:
-                by_face.setdefault(use[0], []).append(use)
-            for f, fuses in by_face.items():
-                ids = [pcurve(seg, f, pc) for (_, same, pc) in sorted(fuses, key=lambda u: not u[1])]
-                if len(ids) == 2:
-                    seams.append((ids[0], ids[1], surf_of_face[f]))
-                else:
-                    pcs.extend((i, surf_of_face[f]) for i in ids)
-        handle = bt.edge(first_curve + seg, 0.0, float(kl[seg]), vh[2 * seg], vh[2 * seg + 1], pcs, seams)
-        for k in ks:
-            use_edge[seg][k] = handle
+            t = faces.tri_faces[f - n_p]
+            enclosed += sign * _signed_volume(part.centred, part.triangles[t][None, :])
+    return enclosed
 
-    face_handle = []
-    for f in range(n_faces):
-        w = bt.wire([(use_edge[seg][k], same) for seg, same, k in face_uses[f]])
-        face_handle.append(bt.face(surf_of_face[f], w))
 
-    comps = []
-    tops = []
+def _write_components(bt: BrepText, comp_faces, comp_closed, face_handle, face_fwd, face_tri_volume,
+                      nets, faces: _Faces, part: _Part):
+    """Every component written as a solid (closed, turned outwards) or a shell; then the root.
+
+    Returns (root handle, per component {faces, closed, mesh_volume}, the
+    closed components' total enclosed volume).
+    """
+    comps, tops = [], []
     total_volume = 0.0
-    for ci, faces in enumerate(comp_faces):
-        vol = float(sum(face_tri_volume[f] * (1.0 if face_fwd[f] else -1.0) for f in faces))
+    for ci, fs in enumerate(comp_faces):
+        vol = float(sum(face_tri_volume[f] * (1.0 if face_fwd[f] else -1.0) for f in fs))
         flip = False
         if comp_closed[ci]:
-            enclosed = 0.0
-            for f in faces:
-                sign = 1.0 if face_fwd[f] else -1.0
-                if f < n_p:
-                    enclosed += sign * net_flux_volume(nets[f], origin=centre)
-                else:
-                    t = tri_faces[f - n_p]
-                    enclosed += sign * _signed_volume(Vc, T[t][None, :])
+            enclosed = _enclosed_volume(fs, face_fwd, nets, faces, part)
             flip = enclosed < 0
             total_volume += abs(enclosed)
-        sh = bt.shell([(face_handle[f], bool(face_fwd[f]) != flip) for f in faces], comp_closed[ci])
-        top = bt.solid(sh) if comp_closed[ci] else sh
-        tops.append(top)
-        comps.append({"faces": len(faces), "closed": comp_closed[ci], "mesh_volume": abs(vol)})
+        sh = bt.shell([(face_handle[f], bool(face_fwd[f]) != flip) for f in fs], comp_closed[ci])
+        tops.append(bt.solid(sh) if comp_closed[ci] else sh)
+        comps.append({"faces": len(fs), "closed": comp_closed[ci], "mesh_volume": abs(vol)})
     root = tops[0] if len(tops) == 1 else bt.compound(tops)
-    text = bt.text(root)
+    return root, comps, total_volume
 
-    order = [f for faces in comp_faces for f in faces]
-    face_patch = [f if f < n_p else -1 for f in order]
-    face_triangle = [-1 if f < n_p else int(tri_faces[f - n_p]) for f in order]
-    mesh_volume = float(sum(c["mesh_volume"] for c in comps if c["closed"]))
+
+def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
+             handle_scale: float = 1.0) -> Assembly:
+    """Decide the faces, edges and vertices of the result and write them as BRep text.
+
+    The steps: the faces (patches, non-degenerate leftover triangles), their
+    sides cut into segments, the faces oriented (first from the triangles,
+    then agreeing across every shared edge) and joined into components, and
+    the BRep text written: surfaces, curves, vertices, edges, faces, shells.
+    """
+    _check(dec, degree)
+    part = _part(dec)
+    V = part.vertices
+    leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
+    edges = build_mesh_edges(V, part.triangles, straight_triangles=leftover, degree=degree,
+                             grids=[(p.grid, p.periodic) for p in dec.patches], handle_scale=handle_scale)
+    nets = patch_nets([p.grid for p in dec.patches], V, edges, degree, [p.periodic for p in dec.patches],
+                      scale=handle_scale)
+    faces = _faces(dec, part, leftover, keep_triangles)
+    segs = _segments(_sides(faces, edges, len(V)), faces, part, len(edges.keys))
+    face_fwd, face_tri_volume = _triangle_orientation(faces, part)
+    tri_guess = face_fwd.copy()
+    _propagate_orientation(face_fwd, segs.uses, segs.split)
+    comp_faces, comp_closed, counts = _shells(segs.uses, segs.split, segs.k.tolist(), face_fwd, faces.count)
+
+    tol = brep_tolerance(V)
+    bt = BrepText(tol=tol, quantum=pole_quantum(part.diagonal, tol) if degree == 3 else 0.0)
+    coarse = coarse_quantum(part.diagonal, bt.quantum)
+    surfaces = _write_patch_surfaces(bt, nets, faces, V, coarse)
+    tri_surfaces, planes = _write_triangle_surfaces(bt, faces, V, part.diagonal)
+    curves = _segment_curves(segs, edges, V, degree)
+    curves.first = bt.bspline_curves_many(
+        curves.degrees, np.concatenate(curves.poles) if segs.count else np.zeros((0, 3)),
+        [len(p) for p in curves.poles], curves.mults)
+    writer = _Writer(bt, segs, curves, surfaces + tri_surfaces, planes, faces.n_patches)
+    use_edge = writer.edges(_write_vertices(bt, segs, V))
+    face_handle = writer.faces(use_edge)
+    root, comps, total_volume = _write_components(bt, comp_faces, comp_closed, face_handle, face_fwd,
+                                                  face_tri_volume, nets, faces, part)
+    return _assembly(bt.text(root), faces, comp_faces, comps, counts, nets, edges, segs.count,
+                     reoriented=int(np.count_nonzero(face_fwd != tri_guess)), diag=part.diagonal,
+                     volume=total_volume, quantum=bt.quantum, coarse=coarse)
+
+
+def _assembly(text, faces: _Faces, comp_faces, comps, counts, nets, edges, n_seg, reoriented, diag, volume,
+              quantum, coarse) -> Assembly:
+    """The Assembly record: faces listed component by component, as the BRep text has them."""
+    n_p = faces.n_patches
+    order = [f for fs in comp_faces for f in fs]
     return Assembly(
-        text=text, face_patch=face_patch, face_triangle=face_triangle, nets=nets, edges=edges,
+        text=text, face_patch=[f if f < n_p else -1 for f in order],
+        face_triangle=[-1 if f < n_p else int(faces.tri_faces[f - n_p]) for f in order], nets=nets, edges=edges,
         components=comps, segments=n_seg, free_segments=counts["free_segments"],
         free_mesh_edges=counts["free_mesh_edges"], nonmanifold_segments=counts["nonmanifold"],
-        nonmanifold_mesh_edges=counts["nonmanifold_mesh_edges"],
-        inconsistent_segments=counts["inconsistent"], reoriented_faces=reoriented, mesh_volume=mesh_volume, bbox_diagonal=diag,
-        skipped_triangles=skipped, volume=total_volume, pole_quantum=bt.quantum,
+        nonmanifold_mesh_edges=counts["nonmanifold_mesh_edges"], inconsistent_segments=counts["inconsistent"],
+        reoriented_faces=reoriented, mesh_volume=float(sum(c["mesh_volume"] for c in comps if c["closed"])),
+        bbox_diagonal=diag, skipped_triangles=faces.skipped, volume=volume, pole_quantum=quantum,
         coarse_quantum=coarse,
     )
