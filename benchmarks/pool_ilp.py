@@ -39,8 +39,9 @@ sys.path[:0] = [REPO, os.path.join(REPO, "tests")]
 
 from freecad.quadpatch.core.model import Params  # noqa: E402
 from freecad.quadpatch.core.quality import candidate_quads  # noqa: E402
-from freecad.quadpatch.core.direct import Grower  # noqa: E402
-from freecad.quadpatch.core.repack import improved_growing  # noqa: E402
+from freecad.quadpatch.core.improved.growth import lay_row, side_row  # noqa: E402
+from freecad.quadpatch.core.improved.repack import improved_growing  # noqa: E402
+from freecad.quadpatch.core.improved.state import GrowthState  # noqa: E402
 from freecad.quadpatch.core.topology import build_topology, check_input  # noqa: E402
 from meshgen import read_obj  # noqa: E402
 
@@ -55,23 +56,22 @@ def _trims(cells, trim, add):
                     add(cells[r0:r1, c0:c1].ravel().tolist())
 
 
-def _extensions(g: Grower, p, rows):
+def _extensions(g: GrowthState, p, rows):
     """p grown by 1..rows rows on each side in turn, every other triangle
     taken as free (g.used holds only p's own), as cell arrays."""
-    from freecad.quadpatch.core.repack import _copy
     out = []
     base = bytes(g.used)
     for side in range(4):
-        q = _copy(p)
+        q = p.copy()
         verts = set().union(*q.grid)
         for t in q.tris():
             g.used[t] = 1
         for _ in range(rows):
-            got = g.try_side(q, side, verts, [None] * 4)
+            got = side_row(g, q, side, verts, [None] * 4)
             if got is None:
                 break
             _, w, chosen, wraps = got
-            g.apply(q, side, w, chosen, wraps, verts)
+            lay_row(g, q, side, w, chosen, wraps, verts)
             if any(q.periodic):
                 break
             out.append(np.array(q.cells).reshape(len(q.cells), len(q.cells[0]), 2))
@@ -84,7 +84,7 @@ def pool_of_patches(topo, cand, runs, trim, extend=0, seed=0):
     pool = set()
     greedy = []
     m = len(topo.tri)
-    fresh = Grower(topo, cand) if extend else None
+    fresh = GrowthState.of(topo, cand) if extend else None
 
     def add(tris):
         pool.add(tuple(sorted(tris)))

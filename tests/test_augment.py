@@ -1,4 +1,4 @@
-"""Augmenting paths through strips and strip joins (core/augment.py).
+"""Augmenting paths through strips and strip joins (core/improved/augment.py).
 
 Hand-made meshes where the answer is known, checked from first principles
 (tests/invariants.py) and against the candidate quads: every cell the
@@ -11,8 +11,9 @@ import pytest
 
 import meshgen
 from invariants import check_decomposition
-from freecad.quadpatch.core import augment as A
-from freecad.quadpatch.core.direct import Grower, to_patches
+from freecad.quadpatch.core.improved import augment as A
+from freecad.quadpatch.core.improved.growth import grow_all, to_patches
+from freecad.quadpatch.core.improved.state import GrowthState
 from freecad.quadpatch.core.pipeline import _result, make_params
 from freecad.quadpatch.core.quality import candidate_quads
 from freecad.quadpatch.core.topology import build_topology, check_input
@@ -45,7 +46,7 @@ def prepare(V, T, q_max=Q_MAX):
     v, t = check_input(V, T)
     topo = build_topology(v, t)
     cand = candidate_quads(topo, q_max, PHI_MIN)
-    g = Grower(topo, cand)
+    g = GrowthState.of(topo, cand)
     return v, t, topo, cand, g
 
 
@@ -76,7 +77,7 @@ def test_strip_sequence_round_trip():
     fwd = [U[0], L[0], U[1], L[1], U[2], L[2], U[3], L[3]]
     p = A.strip_from_sequence(g, fwd)
     assert p is not None and len(p.cells) == 1 and len(p.cells[0]) == 4
-    s = A.strip_sequence(p, g.NB)
+    s = A.strip_sequence(p, g.nbr)
     assert s in (fwd, fwd[::-1])
     again = A.strip_from_sequence(g, s)
     assert again is not None
@@ -175,7 +176,6 @@ def test_merge_joins_strips_end_to_end():
 
 def test_augmenting_paths_on_fandisks_greedy_patches_cover_more_without_a_new_patch():
     """A real mesh where a path shifts a strip: two more triangles covered, no patch added."""
-    from freecad.quadpatch.core.direct import grow_all
     from freecad.quadpatch.core.model import Params
     v0, t0 = meshgen.fandisk()
     v, t = check_input(v0, t0)

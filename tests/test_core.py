@@ -380,8 +380,9 @@ def test_decompose_pauses_the_garbage_collector_and_restores_it():
         gc.enable()
 
 
-@pytest.mark.parametrize("method", METHODS)
-def test_decompose_leaves_no_reference_cycles(method):
+@pytest.mark.parametrize("method, overrides", [(m, {}) for m in METHODS]
+                         + [("improved", {"leftover_price": 1.0})])     # with augmenting paths and strip joins
+def test_decompose_leaves_no_reference_cycles(method, overrides):
     """With the collector paused, cycles would pile up until the call ends."""
     import gc
 
@@ -390,8 +391,25 @@ def test_decompose_leaves_no_reference_cycles(method):
     gc.collect()
     gc.disable()
     try:
-        dec = decompose(v, t, method=method)
+        dec = decompose(v, t, method=method, **overrides)
         assert gc.collect() == 0
     finally:
         gc.enable()
     assert dec.patches
+
+
+# ----------------------------------------------------------------- twin paths
+
+@pytest.mark.parametrize("small", [0, 10**9])
+def test_paper_polygons_give_the_same_patches_on_the_python_and_numpy_paths(monkeypatch, small):
+    """Small polygons take plain Python, large ones numpy (paper/patches.py): forcing either must not change a patch."""
+    from freecad.quadpatch.core.paper import patches
+
+    v, t = meshgen.fandisk()
+
+    def shown(dec):
+        return [(p.grid.tolist(), p.triangles.tolist(), p.periodic) for p in dec.patches]
+
+    want = shown(decompose(v, t, method="paper"))
+    monkeypatch.setattr(patches, "SMALL_POLYGON", small)
+    assert shown(decompose(v, t, method="paper")) == want

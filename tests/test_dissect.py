@@ -1,10 +1,9 @@
-"""Rectangle dissection of rectilinear polygons (freecad.quadpatch.core.dissect).
+"""Rectangle dissection of rectilinear polygons (freecad.quadpatch.core.paper.rectangles).
 
 The greedy is checked against a literal transcription of the paper's
-procedure, the minimum against an exhaustive search; both fast paths (plain
-Python for small masks, numpy for large ones) are checked against each other.
+procedure; its two front ends (plain Python for small masks, numpy for large
+ones) are checked against each other.
 """
-import functools
 import itertools
 
 import numpy as np
@@ -12,8 +11,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
-from freecad.quadpatch.core import dissect
-from freecad.quadpatch.core.dissect import greedy_rectangles, min_rectangles
+from freecad.quadpatch.core.paper import rectangles as dissect
+from freecad.quadpatch.core.paper.rectangles import greedy_rectangles
 
 SETTINGS = settings(deadline=None, max_examples=150)
 
@@ -49,37 +48,6 @@ def paper_greedy(mask):
         m[r:r + h, c:c + w] = False
         out.append(best[1])
     return out
-
-
-def fewest_rectangles(mask):
-    """Exact minimum by exhaustive search: the first free cell in row-major
-    order must be the upper-left corner of its rectangle."""
-    m = np.asarray(mask, dtype=bool)
-    rows, cols = m.shape
-    start = sum(1 << (r * cols + c) for r in range(rows) for c in range(cols) if m[r, c])
-
-    @functools.lru_cache(maxsize=None)
-    def best(free):
-        if not free:
-            return 0
-        low = (free & -free).bit_length() - 1
-        r, c = divmod(low, cols)
-        run = 0
-        while c + run < cols and free >> (r * cols + c + run) & 1:
-            run += 1
-        result = rows * cols
-        for w in range(1, run + 1):
-            line = ((1 << w) - 1) << c
-            block = 0
-            for h in range(rows - r):
-                bits = line << ((r + h) * cols)
-                if free & bits != bits:
-                    break
-                block |= bits
-                result = min(result, 1 + best(free & ~block))
-        return result
-
-    return best(start)
 
 
 def assert_partition(mask, rects):
@@ -146,9 +114,9 @@ T_SHAPE[:, 2:4] = True
 # ------------------------------------------------------------ greedy
 
 
-def test_greedy_is_not_optimal_on_the_fig9_case_and_min_is():
+def test_greedy_is_not_optimal_on_the_fig9_case():
+    # Two rectangles would do: (0, 0, 2, 6) and (2, 2, 5, 2).
     assert greedy_rectangles(T_SHAPE) == [(0, 2, 7, 2), (0, 0, 2, 2), (0, 4, 2, 2)]
-    assert min_rectangles(T_SHAPE) == [(0, 0, 2, 6), (2, 2, 5, 2)]
 
 
 def test_greedy_ties_go_to_the_first_corner_then_the_wider():
@@ -214,129 +182,16 @@ def test_maximal_rectangles_are_all_of_them():
         assert cells == m.sum()
 
 
-# ------------------------------------------------------------ minimum
-
-
-@SETTINGS
-@given(masks(5))
-def test_min_count_is_the_optimum_and_never_above_greedy(mask):
-    best = fewest_rectangles(mask)
-    for prefer in dissect.PREFER:
-        got = min_rectangles(mask, prefer=prefer)
-        assert_partition(mask, got)
-        assert_largest_first(got)
-        assert len(got) == best
-    assert best <= len(greedy_rectangles(mask))
-
-
-def test_min_is_optimal_on_every_3x3_and_2x5_mask():
-    for shape in ((3, 3), (2, 5), (5, 2)):
-        n = shape[0] * shape[1]
-        for bits in range(1 << n):
-            m = np.array([(bits >> k) & 1 for k in range(n)], dtype=bool).reshape(shape)
-            got = min_rectangles(m)
-            assert_partition(m, got)
-            assert len(got) == fewest_rectangles(m), m.astype(int)
-
-
-def test_min_is_optimal_on_random_7x7_masks():
-    rng = np.random.default_rng(3)
-    for _ in range(150):
-        m = rng.random((7, 7)) < rng.uniform(0.5, 0.9)
-        got = min_rectangles(m)
-        assert_partition(m, got)
-        assert len(got) == fewest_rectangles(m), m.astype(int)
-
-
-@pytest.mark.parametrize("rows, expect", [
-    # Ring around a one-cell hole: R=4 concave corners, no chord, H=1 -> 4.
-    (["###", "#.#", "###"], 4),
-    # The hole touches the outside at the pinch point (2, 2), so it is no
-    # hole for the count: R=3, no chord, H=0 -> 4 (counting it a hole says 3).
-    (["####", "#.##", "##..", "##.."], 4),
-    # Two cells meeting only at a corner: nothing to cut there.
-    (["#.", ".#"], 2),
-    # Checkerboard: every cell alone, every inner point a pinch.
-    (["#.#.", ".#.#", "#.#."], 6),
-    # Two concave corners seeing each other: one chord, two rectangles.
-    (["##..", "####", "..##"], 2),
-    # Two holes joined by two vertical chords: 8 - 2 + 1 - 2 = 5.
-    (["###", "#.#", "###", "#.#", "###"], 5),
-    # Plus sign: four chords around the centre, each touching both of the
-    # other direction at an end; keep two parallel ones: 4 - 2 + 1 = 3.
-    ([".#.", "###", ".#."], 3),
-])
-def test_min_on_holes_pinches_and_chords(rows, expect):
-    m = np.array([[ch == "#" for ch in row] for row in rows])
-    assert fewest_rectangles(m) == expect
-    for prefer in dissect.PREFER:
-        got = min_rectangles(m, prefer=prefer)
-        assert_partition(m, got)
-        assert len(got) == expect
-
-
-@SETTINGS
-@given(blobs())
-def test_min_large_path_equals_small_path(mask):
-    for prefer in dissect.PREFER:
-        fast = dissect._min_large(mask, prefer)
-        assert fast == dissect._min_small(mask.tolist(), prefer)
-        assert_partition(mask, fast)
-        assert_largest_first(fast)
-    assert len(fast) <= len(greedy_rectangles(mask))
-
-
-def test_min_on_ragged_noise_blobs_beats_greedy():
-    for seed in range(3):
-        m = noise_blob(150, seed)
-        got = min_rectangles(m)
-        assert_partition(m, got)
-        assert len(got) < len(greedy_rectangles(m))
-        assert len(got) == len(min_rectangles(m, prefer=None)) == len(min_rectangles(m, prefer="short"))
-
-
-def t_junctions(rects):
-    """Grid points that are a corner of one rectangle and inside a side of another."""
-    corners = {(r + dr, c + dc) for r, c, h, w in rects for dr in (0, h) for dc in (0, w)}
-    return sum(1 for i, j in corners
-               if any(((i in (r, r + h)) and c < j < c + w) or ((j in (c, c + w)) and r < i < r + h)
-                      for r, c, h, w in rects))
-
-
-def test_prefer_short_and_none_pick_the_documented_cut():
-    # Vertical arm 1 wide, horizontal arm 3 high: the one concave corner at
-    # grid point (2, 1) can be cut west (length 1) or south (length 3).
-    m = np.zeros((5, 10), dtype=bool)
-    m[:, 0] = True
-    m[2:, 1:] = True
-    assert min_rectangles(m, prefer="short") == [(2, 0, 3, 10), (0, 0, 2, 1)]
-    assert min_rectangles(m, prefer=None) == [(2, 1, 3, 9), (0, 0, 5, 1)]
-
-
-def test_prefer_fewer_t_avoids_cuts_that_end_on_cuts():
-    m = np.ones((5, 6), dtype=bool)
-    m[0, 0] = m[2, 2] = False
-    fewer, short = min_rectangles(m), min_rectangles(m, prefer="short")
-    assert len(fewer) == len(short) == fewest_rectangles(m)
-    assert t_junctions(fewer) < t_junctions(short)
-    total = {p: 0 for p in dissect.PREFER}
-    for seed in range(4):
-        blob = noise_blob(80, seed)
-        for p in dissect.PREFER:
-            total[p] += t_junctions(min_rectangles(blob, prefer=p))
-    assert total["fewer-t"] < min(total["short"], total[None])
-
-
 # ------------------------------------------------------------ contract
 
 
-@pytest.mark.parametrize("fn", [greedy_rectangles, min_rectangles])
+@pytest.mark.parametrize("fn", [greedy_rectangles])
 @pytest.mark.parametrize("shape", [(0, 0), (3, 0), (0, 4), (5, 5), (30, 40)])
 def test_empty_mask_gives_no_rectangles(fn, shape):
     assert fn(np.zeros(shape, dtype=bool)) == []
 
 
-@pytest.mark.parametrize("fn", [greedy_rectangles, min_rectangles])
+@pytest.mark.parametrize("fn", [greedy_rectangles])
 def test_same_answer_for_lists_and_0_1_numbers_and_input_untouched(fn):
     m = noise_blob(40, 1)
     keep = m.copy()
@@ -349,7 +204,7 @@ def test_same_answer_for_lists_and_0_1_numbers_and_input_untouched(fn):
     assert fn(m) == want
 
 
-@pytest.mark.parametrize("fn", [greedy_rectangles, min_rectangles])
+@pytest.mark.parametrize("fn", [greedy_rectangles])
 def test_coordinates_are_in_the_callers_frame(fn):
     # A few quads far inside a large empty frame take the cropped fast path.
     small = np.array([[1, 1, 0], [1, 1, 1]], dtype=bool)
@@ -359,7 +214,7 @@ def test_coordinates_are_in_the_callers_frame(fn):
     assert_partition(big, fn(big))
 
 
-@pytest.mark.parametrize("fn", [greedy_rectangles, min_rectangles])
+@pytest.mark.parametrize("fn", [greedy_rectangles])
 @pytest.mark.parametrize("bad", [
     np.ones(5, dtype=bool),
     np.ones((2, 2, 2), dtype=bool),
@@ -373,8 +228,3 @@ def test_coordinates_are_in_the_callers_frame(fn):
 def test_bad_masks_raise_value_error(fn, bad):
     with pytest.raises(ValueError, match="mask must"):
         fn(bad)
-
-
-def test_unknown_preference_raises_value_error():
-    with pytest.raises(ValueError, match="prefer must be one of"):
-        min_rectangles(T_SHAPE, prefer="square")

@@ -22,7 +22,6 @@ except fcenv.FreeCADNotFound:
     pytest.skip("FreeCAD is not installed", allow_module_level=True)
 
 import Mesh  # noqa: E402
-import Part  # noqa: E402
 
 import standin  # noqa: E402
 from freecad.quadpatch import feature, make_patches  # noqa: E402

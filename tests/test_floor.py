@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 import meshgen
 from invariants import check_decomposition
 from freecad.quadpatch.core import decompose
-from freecad.quadpatch.core.floor import paper_leftover
+from freecad.quadpatch.core.improved.floor import paper_leftover
 from freecad.quadpatch.core.model import Params
 from freecad.quadpatch.core.quality import candidate_quads
 from freecad.quadpatch.core.topology import build_topology, check_input

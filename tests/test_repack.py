@@ -1,4 +1,4 @@
-"""The improved method's second stage (core/repack.py, core/folds.py): zone re-packing and noise folds.
+"""The improved method's second stage (core/improved/repack.py, core/folds.py): zone re-packing and noise folds.
 
 Every decomposition is checked from first principles (tests/invariants.py);
 the packer is checked against brute force, and the re-packing against the
@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 import meshgen
 from invariants import check_decomposition
-from freecad.quadpatch.core import direct, repack
+from freecad.quadpatch.core.improved import growth, repack
 from freecad.quadpatch.core.model import Params
 
 PHI_FLOOR = Params().phi_floor
@@ -33,7 +33,7 @@ def decompose_next(v, t, price=repack.LEFTOVER_PRICE, adaptive=True, zone_quads=
         cand = candidate_quads(topo, q_max, phi_min, PHI_FLOOR)
     else:
         cand = candidate_quads(topo, q_max, phi_min)
-    patches = repack.improved_patches(topo, cand, price=price, zone_quads=zone_quads)
+    patches = growth.to_patches(repack.improved_growing(topo, cand, price, zone_quads)[1], topo.rep)
     return _result(vv, tt, make_params(q_max=q_max, phi_min=phi_min), topo, cand, patches, {}, {})
 
 
@@ -66,7 +66,7 @@ def test_pack_is_optimal(n, k, price, seed):
                 union |= rects[i]
             if ok:
                 best = max(best, sum(values[i] for i in combo))
-    val, chosen, _ = repack.pack(rects, values, (0.0, []), node_cap=10**9)
+    val, chosen, _ = repack.best_packing(rects, values, (0.0, []), node_cap=10**9)
     assert val == pytest.approx(best)
     assert sum(values[i] for i in chosen) == pytest.approx(val)
     union = 0
@@ -78,7 +78,7 @@ def test_pack_is_optimal(n, k, price, seed):
 def test_pack_keeps_the_incumbent_when_capped():
     rects = [0b11, 0b110, 0b1100]
     values = [1.0, 1.0, 1.0]
-    val, chosen, nodes = repack.pack(rects, values, (2.0, [0, 2]), node_cap=0)
+    val, chosen, nodes = repack.best_packing(rects, values, (2.0, [0, 2]), node_cap=0)
     assert (val, chosen, nodes) == (2.0, [0, 2], 0)
 
 
@@ -146,20 +146,25 @@ def test_repacking_never_costs_more_than_greedy(price, seed):
         assert all(p.quads >= 2 for p in packed.patches)
 
 
-def test_greedy_stage_is_direct_py():
+def greedy_patches(topo, cand):
+    """The greedy growth alone (growth.py), as Patch objects."""
+    return growth.to_patches(growth.grow_all(topo, cand)[1], topo.rep)
+
+
+def test_greedy_stage_is_growth_py():
     v, t = meshgen.grid(25, 25, seed=7)
     v = meshgen.perturb(v, 0.3, seed=7)
     topo = build_topology(*check_input(v, t))
     cand = candidate_quads(topo, Q_MAX, PHI_MIN)
-    mine = repack.improved_patches(topo, cand, zone_quads=0)
-    theirs = direct.direct_patches(topo, cand)
+    mine = growth.to_patches(repack.improved_growing(topo, cand, zone_quads=0)[1], topo.rep)
+    theirs = greedy_patches(topo, cand)
     assert [p.triangles.tolist() for p in mine] == [p.triangles.tolist() for p in theirs]
 
 
 def test_fandisk():
     v, t = meshgen.fandisk()
     topo = build_topology(*check_input(v, t))
-    base = direct.direct_patches(topo, candidate_quads(topo, Q_MAX, PHI_MIN))
+    base = greedy_patches(topo, candidate_quads(topo, Q_MAX, PHI_MIN))
     base_faces = len(base) + len(t) - sum(len(p.triangles) for p in base)
     faces = decompose_next(v, t, price=1.0)
     check_decomposition(v, t, faces)

@@ -1,22 +1,20 @@
-"""decompose(): the paper's three stages, timed, with the checks it omits."""
+"""decompose(): the checks the paper omits, then the paper's or the improved
+method (core/paper, core/improved) on the shared mesh stages (topology,
+quality), timed, and the result with its statistics."""
 from __future__ import annotations
 
 import gc
 import os
 import time
 from collections.abc import Mapping
+from contextlib import contextmanager
 from typing import Callable, Optional
 
 import numpy as np
 
-from . import dissect
-from .areas import grow_areas
-from .direct import to_patches
-from .floor import meet_paper_coverage
-from .repack import improved_growing
-from .labelling import area_polygons
+from .improved import improved_patches
 from .model import PARAM_NAMES, Decomposition, MeshError, Params, shown
-from .patches import polygon_patches
+from .paper import paper_patches
 from .quality import candidate_quads
 from .topology import build_topology, check_input
 
@@ -198,6 +196,27 @@ def check_memory(ntri, bytes_per_triangle=BYTES_PER_TRIANGLE, what="decomposing 
                         f"only {_size(free)} is available")
 
 
+@contextmanager
+def gc_paused():
+    """Python's cyclic garbage collector paused for the block, for the whole
+    process, and restored as it was (also on an exception).
+
+    The core makes millions of small lists and tuples but no reference
+    cycles, so the collector's passes over them find nothing and only cost
+    time (a measurable share of the improved method's on the bunny).  That holds
+    only while the core makes no cycles: a recursive closure, or an object
+    holding its own bound method, would stay in memory until the collector
+    runs again.  A test checks that decompose() leaves nothing for it.
+    """
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
+
+
 def decompose(vertices, triangles, params=None, progress: Progress = None, **overrides) -> Decomposition:
     """Decompose a triangle mesh into quadrangulated patches.
 
@@ -209,20 +228,12 @@ def decompose(vertices, triangles, params=None, progress: Progress = None, **ove
 
     Raises :class:`MeshError` (a ``ValueError``) for input it cannot use.
 
-    Python's cyclic garbage collector is paused meanwhile, for the whole
-    process (the GUI's other threads too, for the second or so this takes):
-    the core makes millions of small lists and tuples but no reference
-    cycles (a test checks), and the collector's passes over them cost the
-    improved method about 15 % of its time on the bunny.
+    Runs under :func:`gc_paused`: the whole process (the GUI's other threads
+    too) goes without cyclic garbage collection for the second or so this
+    takes, which the core can afford because it makes no reference cycles.
     """
-    was_on = gc.isenabled()
-    if was_on:
-        gc.disable()
-    try:
+    with gc_paused():
         return _decompose(vertices, triangles, params, progress, overrides)
-    finally:
-        if was_on:
-            gc.enable()
 
 
 def _decompose(vertices, triangles, params, progress, overrides):
@@ -247,47 +258,11 @@ def _decompose(vertices, triangles, params, progress, overrides):
     cand = candidate_quads(topo, p.q_max, p.phi_min, p.phi_floor if improved else None)
     lap("quality", 0.25)
 
-    if improved:
-        g, grown = improved_growing(topo, cand, price=p.leftover_price)
-        grown, extra = meet_paper_coverage(g, topo, cand, grown, p)
-        patches = to_patches(grown, topo.rep)
-        lap("patches", 1.0)
-    else:
-        patches, extra = _paper_patches(topo, cand, p, lap)
+    method_patches = improved_patches if improved else paper_patches
+    patches, extra = method_patches(topo, cand, p, lap)
     if p.min_patch_quads > 1:
         patches = [q for q in patches if q.quads >= p.min_patch_quads]
     return _result(v, t, p, topo, cand, patches, extra, seconds)
-
-
-def _paper_patches(topo, cand, p, lap):
-    """The paper's pipeline: areas -> rectilinear polygons -> greedy rectangles."""
-    areas = grow_areas(cand, topo.nbr)
-    nquads = len(areas.quads)
-    lap("areas", 0.5)
-    quad_t, polys = area_polygons(topo, cand, areas, p.periodic)
-    lap("labelling", 0.75)
-
-    cut = dissect.greedy_rectangles
-    patches = []
-    kept_polys = 0
-    ones_from_larger = 0
-    for poly in polys:
-        if len(poly.cells) < p.min_polygon_quads:
-            continue
-        kept_polys += 1
-        got = polygon_patches(poly, cut, quad_t, topo.rep)
-        if len(poly.cells) > 1:
-            ones_from_larger += sum(1 for q in got if q.quads == 1)
-        patches.extend(got)
-    lap("patches", 1.0)
-    extra = {
-        "quads_formed": int(nquads),
-        "areas": int(len(areas.area_start) - 1),
-        "rectilinear_polygons": int(len(polys)),
-        "polygons_kept": int(kept_polys),
-        "patches_1x1": int(ones_from_larger),
-    }
-    return patches, extra
 
 
 def _result(v, t, p, topo, cand, patches, extra, seconds):

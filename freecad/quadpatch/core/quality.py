@@ -131,3 +131,14 @@ def candidate_quads(topo: Topology, q_max: float, phi_min: float, phi_floor=None
         refused=len(q) - len(idx),
         relaxed=relaxed[order],
     )
+
+
+def edge_ranks(cand: Candidates, ntri: int) -> np.ndarray:
+    """(3 * ntri,) the rank of the candidate quad across edge k of triangle t
+    at 3*t + k, or -1: a triangle's candidates without sorting anything (the
+    partner across edge k is nbr[t, k])."""
+    rank = np.full(3 * ntri, -1, dtype=np.int64)
+    r = np.arange(len(cand.q), dtype=np.int64)
+    rank[3 * cand.t[:, 0] + cand.k[:, 0]] = r
+    rank[3 * cand.t[:, 1] + cand.k[:, 1]] = r
+    return rank

@@ -11,14 +11,16 @@ from typing import Callable, List, Tuple
 
 import numpy as np
 
-from .labelling import WIDTH, Polygon, unpack
-from .model import Patch
+from .labelling import WIDTH, Polygon, key_positions
+from ..model import Patch
 
 Rect = Tuple[int, int, int, int]
 
 
 # Polygons of at most this many quads take a plain-Python path: most polygons
-# are small, and numpy's per-call overhead would dominate them.
+# are small, and numpy's per-call overhead would dominate them.  Both paths
+# are needed: numpy alone made the paper method a quarter slower on the cow,
+# plain Python alone a tenth slower on the bunny.
 SMALL_POLYGON = 64
 
 
@@ -60,7 +62,7 @@ def polygon_patches(poly: Polygon, dissect: Callable[[np.ndarray], List[Rect]],
     """
     if not poly.period[0] and not poly.period[1] and len(poly.cells) <= SMALL_POLYGON:
         return _small_polygon_patches(poly, dissect, quad_tris, rep)
-    keys = unpack(np.fromiter(poly.cells.keys(), dtype=np.int64, count=len(poly.cells)))
+    keys = key_positions(np.fromiter(poly.cells.keys(), dtype=np.int64, count=len(poly.cells)))
     qids = np.fromiter(poly.cells.values(), dtype=np.int64, count=len(keys))
     origin = [0, 0]
     size = [0, 0]
@@ -85,7 +87,7 @@ def polygon_patches(poly: Polygon, dissect: Callable[[np.ndarray], List[Rect]],
     qgrid[ul[:, 0], ul[:, 1]] = qids
 
     # Dense grid of vertex ids in the same (shifted, unrolled) frame as mask.
-    pkeys = unpack(np.fromiter(poly.points.keys(), dtype=np.int64, count=len(poly.points)))
+    pkeys = key_positions(np.fromiter(poly.points.keys(), dtype=np.int64, count=len(poly.points)))
     pvals = np.fromiter(poly.points.values(), dtype=np.int64, count=len(pkeys))
     psize = [size[a] if poly.period[a] else size[a] + 1 for a in (0, 1)]
     plocal = pkeys - np.array(origin)

@@ -91,11 +91,12 @@ WIDTH = 1 << 31
 BIAS = 1 << 30
 
 
-def pack(r, c):
+def position_key(r, c):
+    """The packed key of grid position (r, c)."""
     return (r + BIAS) * WIDTH + (c + BIAS)
 
 
-def unpack(keys: np.ndarray) -> np.ndarray:
+def key_positions(keys: np.ndarray) -> np.ndarray:
     """(K,) packed keys -> (K, 2) int rows and columns."""
     keys = np.asarray(keys, dtype=np.int64)
     return np.stack([keys // WIDTH - BIAS, keys % WIDTH - BIAS], axis=1)
@@ -105,7 +106,7 @@ def unpack(keys: np.ndarray) -> np.ndarray:
 class Polygon:
     """A rectilinear polygon: quads at grid cells, mesh vertices at grid points.
 
-    Keys are packed positions (see :func:`pack`); along a periodic axis they
+    Keys are packed positions (see :func:`position_key`); along a periodic axis they
     are kept modulo its period.
     """
 
@@ -125,7 +126,7 @@ def _frame_tables():
     offs = []
     for f in range(8):
         rot, flip = divmod(f, 2)
-        offs.append(tuple(pack(*CORNER[(rot - i + 1) % 4 if flip else (rot + i) % 4]) - pack(0, 0)
+        offs.append(tuple(position_key(*CORNER[(rot - i + 1) % 4 if flip else (rot + i) % 4]) - position_key(0, 0)
                           for i in range(4)))
     move = []
     for f in range(8):
@@ -137,7 +138,7 @@ def _frame_tables():
                 for rev in (0, 1):
                     nflip = flip if rev else 1 - flip
                     nrot = (d2 + j) % 4 if nflip else (d2 - j) % 4
-                    move.append((2 * nrot + nflip, pack(*STEP[d]) - pack(0, 0)))
+                    move.append((2 * nrot + nflip, position_key(*STEP[d]) - position_key(0, 0)))
     return tuple(offs), tuple(move)
 
 
@@ -175,7 +176,7 @@ class _Builder:
         points = poly.points
         pget = points.get
         failed = set()
-        queue = [(seed, pack(0, 0), 0)]      # breadth-first: read at head, append at tail
+        queue = [(seed, position_key(0, 0), 0)]      # breadth-first: read at head, append at tail
         push = queue.append
         head = 0
         plain = True        # no period yet: positions need no reduction
@@ -238,7 +239,7 @@ class _Builder:
             r %= pr
         if pc:
             c %= pc
-        return pack(r, c)
+        return position_key(r, c)
 
     def _place_periodic(self, q, key, f, poly, failed, periodic):
         """Grid points for quad q on a periodic polygon, or None if it does not fit.
@@ -282,7 +283,7 @@ class _Builder:
         new = []
         for d in (poly.points, poly.cells):
             keys = np.fromiter(d.keys(), dtype=np.int64, count=len(d))
-            rc = unpack(keys)
+            rc = key_positions(keys)
             rc[:, axis] %= p
             red = ((rc[:, 0] + BIAS) * WIDTH + (rc[:, 1] + BIAS)).tolist()
             if len(set(red)) != len(red):

@@ -16,24 +16,13 @@ from heapq import heappop, heappush
 
 import numpy as np
 
-from .quality import Candidates
+from ..quality import Candidates, edge_ranks
 
 
 @dataclass
 class Areas:
     quads: np.ndarray        # (Q,) candidate ranks taken, in growth order
     area_start: np.ndarray   # (A+1,) quads[area_start[i]:area_start[i+1]] is area i
-
-
-def edge_ranks(cand: Candidates, ntri: int) -> np.ndarray:
-    """(3 * ntri,) the rank of the candidate quad across edge k of triangle t
-    at 3*t + k, or -1: a triangle's candidates without sorting anything (the
-    partner across edge k is nbr[t, k])."""
-    rank = np.full(3 * ntri, -1, dtype=np.int64)
-    r = np.arange(len(cand.q), dtype=np.int64)
-    rank[3 * cand.t[:, 0] + cand.k[:, 0]] = r
-    rank[3 * cand.t[:, 1] + cand.k[:, 1]] = r
-    return rank
 
 
 def grow_areas(cand: Candidates, nbr: np.ndarray) -> Areas:

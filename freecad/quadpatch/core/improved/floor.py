@@ -8,7 +8,7 @@ cover two more triangles, and each one CAD face fewer -- are laid on free
 candidate quads, best first, until the improved method leaves no more
 triangles than the paper method.
 
-Knowing the paper method's leftover means running its areas (6 ms on the cow) and,
+Knowing the paper method's leftover means running its areas (cheap) and,
 only where the areas alone cannot settle it, its labelling:
   * the paper leaves at least the triangles its areas do not pair, so if
     the improved method leaves no more than that, nothing is to be done;
@@ -28,12 +28,13 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from .areas import grow_areas
-from .direct import Grower, Growing
-from .labelling import area_polygons
-from .model import Params
-from .quality import Candidates, candidate_quads
-from .topology import Topology
+from ..model import Params
+from ..paper.areas import grow_areas
+from ..paper.labelling import area_polygons
+from ..quality import Candidates, candidate_quads
+from ..topology import Topology
+from .growth import seed_patch
+from .state import GrowthState, Growing
 
 
 def paper_leftover(topo: Topology, cand: Candidates, p: Params, at_most: int) -> Optional[int]:
@@ -51,10 +52,10 @@ def paper_leftover(topo: Topology, cand: Candidates, p: Params, at_most: int) ->
     return m - 2 * sum(len(poly.cells) for poly in polys if len(poly.cells) >= p.min_polygon_quads)
 
 
-def meet_paper_coverage(g: Grower, topo: Topology, cand: Candidates, grown: List[Growing],
+def meet_paper_coverage(state: GrowthState, topo: Topology, cand: Candidates, grown: List[Growing],
                         p: Params) -> Tuple[List[Growing], dict]:
     """grown plus the 1x1 patches that bring the leftover down to the paper
-    method's (as far as free candidate quads allow); g.used is kept up to date.
+    method's (as far as free candidate quads allow); state.used is kept up to date.
     Returns (patches, what was found: paper_leftover, floor_patches)."""
     info = {"paper_leftover": None, "floor_patches": 0}
     if p.min_patch_quads > 1:
@@ -67,9 +68,9 @@ def meet_paper_coverage(g: Grower, topo: Topology, cand: Candidates, grown: List
     info["paper_leftover"] = target
     if target is None or leftover <= target:
         return grown, info
-    used = g.used
+    used = state.used
     free = np.frombuffer(used, dtype=np.uint8) == 0
-    T0, T1, corners = g.lists
+    T0, T1, corners = state.first, state.second, state.corners
     grown = list(grown)
     # Best first over the quads free now; the loop only skips those an earlier pick took a triangle of.
     for r in np.flatnonzero(free[cand.t[:, 0]] & free[cand.t[:, 1]]).tolist():
@@ -77,7 +78,7 @@ def meet_paper_coverage(g: Grower, topo: Topology, cand: Candidates, grown: List
             break
         a, b = T0[r], T1[r]
         if not used[a] and not used[b]:
-            grown.append(g.seed(a, b, corners[4 * r:4 * r + 4]))
+            grown.append(seed_patch(state, a, b, corners[4 * r:4 * r + 4]))
             leftover -= 2
             info["floor_patches"] += 1
     return grown, info
