@@ -523,7 +523,7 @@ def _lying_header_file(tmp_path, announced):
 def test_a_header_count_is_refused_before_reading(monkeypatch, tmp_path, capsys):
     from freecad.quadpatch import cli
     path = _lying_header_file(tmp_path, 3_000_000)
-    monkeypatch.setattr(meshio, "announced_triangles", lambda p: 3_000_000, raising=False)
+    monkeypatch.setattr(meshio, "announced_triangles", lambda p: 3_000_000)
     monkeypatch.setattr(meshio, "read_mesh", lambda p: pytest.fail("the file was read"))
     monkeypatch.setattr(pipeline, "available_memory", lambda: 2 * GiB)
     assert cli.main(["decompose", str(path)]) == 2
@@ -540,15 +540,13 @@ def test_a_header_count_larger_than_the_file_is_left_to_the_reader(monkeypatch, 
     from freecad.quadpatch.cad.convert import check_announced_memory
     path = tmp_path / "small.stl"
     path.write_bytes(b"x" * 4000)
-    monkeypatch.setattr(meshio, "announced_triangles", lambda p: 10**9, raising=False)
+    monkeypatch.setattr(meshio, "announced_triangles", lambda p: 10**9)
     counts = []
     check_announced_memory(str(path), lambda n, counted: counts.append((n, counted)))
     assert counts == [(1000, "the file's header announces")]
 
 
 @needs_freecad
-@pytest.mark.skipif(not hasattr(meshio, "announced_triangles"),
-                    reason="meshio.announced_triangles (the readers' rewrite) is not there yet")
 def test_a_huge_announced_stl_under_a_ulimit_is_refused_from_its_header(tmp_path):
     limit = 2 * GiB            # room for Python, numpy and FreeCAD, not for 4,000,000 triangles
     path = _lying_header_file(tmp_path, 4_000_000)

@@ -62,12 +62,11 @@ def check_announced_memory(mesh_path, check):
     (``meshio.announced_triangles``: binary STL, PLY, OFF) is known at once.
     The count is capped at what the file's size can hold, so that a
     truncated file or a lying header gets the reader's truer message.
-    Without a count (OBJ, or an older meshio) only the check after reading applies.
+    Without a count (OBJ, ASCII STL) only the check after reading applies.
     """
     from .. import meshio
-    announced = getattr(meshio, "announced_triangles", None)
     try:
-        count = announced(os.fspath(mesh_path)) if announced is not None else None
+        count = meshio.announced_triangles(os.fspath(mesh_path))
         size = os.path.getsize(mesh_path)
     except (OSError, MeshError):      # the reader says what is wrong with the file
         return
