@@ -172,7 +172,7 @@ def test_unlinking_the_source_reports_it(layers, doc):
 
 
 def test_defaults_are_the_core_s_and_the_preferences_page_shows_them():
-    import xml.etree.ElementTree as ET
+    from freecad.quadpatch.core.parameters import BY_PROPERTY
     core = feature.Params()
     defaults = {p[0]: p[4] for p in feature.PARAMETERS}
     assert defaults["Qmax"] == pytest.approx(math.degrees(core.q_max))
@@ -182,22 +182,19 @@ def test_defaults_are_the_core_s_and_the_preferences_page_shows_them():
     assert (defaults["Method"], defaults["MinPolygonQuads"], defaults["MinPatchQuads"], defaults["Periodic"],
             defaults["LeftoverPrice"]) == \
         (core.method, core.min_polygon_quads, core.min_patch_quads, core.periodic, core.leftover_price)
-    ui = ET.parse(os.path.join(HERE, "..", "resources", "ui", "preferences.ui"))
-    shown = {}
-    for w in ui.iter("widget"):
-        props = {p.get("name"): p[0].text for p in w.findall("property")}
-        if "prefEntry" not in props:
-            continue
-        assert props["prefPath"] == "Mod/QuadPatch"
-        if "value" in props:
-            shown[props["prefEntry"]] = float(props["value"])
-        elif "checked" in props:
-            shown[props["prefEntry"]] = props["checked"] == "true"
-        else:
-            items = [i[0][0].text for i in w.findall("item")]
-            assert items == list(feature.METHODS)
-            shown[props["prefEntry"]] = items[int(props.get("currentIndex", 0))]
-    assert shown == defaults
+    assert (defaults["Degree"], defaults["KeepTriangles"]) == (3, True)
+    # The preferences page (gui/preferences.py, checked in the GUI by tests/test_gui.py) shows
+    # preference_defaults(): without saved preferences, the built-in defaults, each within its editor's range.
+    grp = FreeCAD.ParamGet(feature.PREFERENCES)
+    assert not any(grp.GetContents() or []), "no saved QuadPatch preferences expected in the test session"
+    assert feature.preference_defaults() == defaults
+    for name, value in defaults.items():
+        p = BY_PROPERTY[name]
+        if p.choices:
+            assert value in p.choices
+        elif p.kind != "bool":
+            low, high, _step = p.editor_range()
+            assert low <= value <= high, name
 
 
 def test_proxy_state_is_json_safe():

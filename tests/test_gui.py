@@ -170,6 +170,24 @@ def close(colour_a, colour_b, tol):
     return all(abs(x - y) <= tol for x, y in zip(colour_a[:3], colour_b[:3]))
 
 
+def assert_editors_follow_the_declaration(editors):
+    """Each declared parameter has an editor of its kind, with the declared range or choices and a tooltip."""
+    from freecad.quadpatch.core.parameters import PARAMETERS
+    assert sorted(editors) == sorted(p.prop for p in PARAMETERS)
+    for p in PARAMETERS:
+        e = editors[p.prop]
+        assert e["tooltip"], p.prop
+        if p.kind == "choice":
+            assert e["type"] == "QComboBox" and e["choices"] == [str(c) for c in p.choices], (p.prop, e)
+        elif p.kind == "bool":
+            assert e["type"] == "QCheckBox", (p.prop, e)
+        else:
+            low, high, _step = p.editor_range()
+            assert e["type"] == ("QSpinBox" if p.kind == "int" else "QDoubleSpinBox"), (p.prop, e)
+            assert (e["minimum"], e["maximum"]) == (low, high), (p.prop, e)
+            assert p.minimum is None or p.in_range(p.from_property(e["minimum"])), (p.prop, e)
+
+
 @needs_gui
 def test_gui_session_linked_into_mod(tmp_path):
     r = run_gui(tmp_path, "linked", "full", app_document=True)
@@ -195,6 +213,10 @@ def test_gui_session_linked_into_mod(tmp_path):
             assert c[1] > c[0] and c[1] > c[2], c          # green
         else:
             assert c[2] > c[0] and c[2] > c[1] - 0.05, c   # blue
+    # The one colour scheme (freecad.quadpatch.colours): the PNG's colours in the 3D view.
+    from freecad.quadpatch import colours
+    assert np.allclose([c[:3] for c in d["colours"]], colours.face_rgb(d["face_patch"]), atol=1e-6)
+    assert colours.LEFTOVER_GREEN == (0.30, 0.72, 0.30)
     patch_colours = {tuple(c) for k, c in zip(d["face_patch"], d["colours"]) if k >= 0}
     assert len(patch_colours) == len({k for k in d["face_patch"] if k >= 0}), "each patch its own shade"
 
@@ -220,6 +242,7 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert sorted(t["shown"]) == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
                                          "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
     assert all(w["tooltip"] for w in t["shown"].values())
+    assert_editors_follow_the_declaration(t["shown"])
     assert t["shown"]["LeftoverPrice"]["value"] == 0.4 and t["shown"]["LeftoverPrice"]["minimum"] > 0
     assert t["shown"]["PhiFloor"]["value"] == 120.0
     assert t["applied"]["faces"] == d["patches"] and t["applied"]["qmax"] == 60.0
@@ -259,10 +282,13 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert g["cancel_outcome"] == "aborted" and g["cancel_steps"] < 20, "Esc stops the worker"
 
     p = r["preferences"]
+    assert "error" not in p, p["error"]
     assert "QuadPatch" in p["groups"]
     assert p["widgets"] == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
                                    "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
     assert p["saved_qmax"] == 70.0 and p["new_feature_qmax"] == 70.0
+    assert_editors_follow_the_declaration(p["editors"])
+    assert p["editors"]["Degree"]["choices"] == ["1", "3"], "Degree is a 1/3 choice, not a number field"
 
 
 @needs_gui

@@ -13,6 +13,6 @@ def __getattr__(name):
         from .core import decompose
         return decompose
     if name == "make_patches":
-        from .feature import make_patches
+        from .make import make_patches
         return make_patches
     raise AttributeError(name)

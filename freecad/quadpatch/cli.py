@@ -21,7 +21,8 @@ import sys
 import time
 
 from .atomic import Terminated, check_outputs, signals_as_exceptions, write_text_atomic
-from .core.model import METHODS, MeshError, Params, without_timings
+from .core.model import MeshError, Params, without_timings
+from .core.parameters import CAD as CAD_PARAMETERS, CORE as CORE_PARAMETERS, cli_help
 
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
@@ -74,25 +75,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"quadpatch: error: {message} (see --help)\n")
 
 
+def _add_option(parser_, p):
+    """One declared parameter as an option (freecad.quadpatch.core.parameters): same flag, default and meaning."""
+    if p.inverted_flag:                  # a default-True switch: the flag turns it off
+        parser_.add_argument(p.flag, dest=p.name, action="store_false", help=cli_help(p))
+    elif p.kind == "choice":
+        parser_.add_argument(p.flag, dest=p.name, type=type(p.default), choices=p.choices, default=p.default,
+                             help=cli_help(p))
+    else:
+        kind = {"angle": _angle, "float": float, "int": int}[p.kind]
+        parser_.add_argument(p.flag, dest=p.name, type=kind, default=p.default, metavar=p.metavar,
+                             help=cli_help(p))
+
+
 def _add_core_options(p):
-    d = Params()
-    p.add_argument("--q-max", type=_angle, default=d.q_max, metavar="RAD",
-                   help="largest quad quality Q allowed (radians; default pi/2)")
-    p.add_argument("--phi-min", type=_angle, default=d.phi_min, metavar="RAD",
-                   help="smallest dihedral angle inside a quad (radians; default 5pi/6)")
-    p.add_argument("--method", choices=METHODS, default=d.method,
-                   help=f"decomposition method (default {d.method})")
-    p.add_argument("--min-polygon-quads", type=int, default=d.min_polygon_quads, metavar="N",
-                   help="drop rectilinear polygons of fewer quads (default 2, as the paper)")
-    p.add_argument("--min-patch-quads", type=int, default=d.min_patch_quads, metavar="N",
-                   help="dissolve patches of fewer quads into triangles (default 1: keep all)")
-    p.add_argument("--leftover-price", type=float, default=d.leftover_price, metavar="P",
-                   help="improved method: cost of a leftover triangle in patches (default 0.4: fewest patches; "
-                        "1: fewest CAD faces)")
-    p.add_argument("--phi-floor", type=_angle, default=d.phi_floor, metavar="RAD",
-                   help="improved method: dihedral angle down to which isolated (noise) folds are allowed "
-                        "(default 2pi/3; set to phi-min to turn off)")
-    p.add_argument("--no-periodic", action="store_true", help="never make closed (tube/torus) patches")
+    for parameter in CORE_PARAMETERS:
+        _add_option(p, parameter)
     p.add_argument("--timings", action="store_true",
                    help="put seconds per stage into the JSON report too (without it, the same input always "
                         "gives a byte-identical report)")
@@ -100,10 +98,7 @@ def _add_core_options(p):
 
 def _params(args) -> Params:
     """The core's parameters from the options, checked now: a bad value is refused before the mesh is read."""
-    return Params(q_max=args.q_max, phi_min=args.phi_min, method=args.method,
-                  min_polygon_quads=args.min_polygon_quads, min_patch_quads=args.min_patch_quads,
-                  leftover_price=args.leftover_price, phi_floor=args.phi_floor,
-                  periodic=not args.no_periodic).validated()
+    return Params(**{p.name: getattr(args, p.name) for p in CORE_PARAMETERS}).validated()
 
 
 def parser():
@@ -121,8 +116,8 @@ def parser():
     c.add_argument("--iges", metavar="OUT.igs", help="also write IGES")
     c.add_argument("--json", metavar="REPORT.json", help="write the report as JSON")
     c.add_argument("--png", metavar="PICTURE.png", help="draw the decomposition")
-    c.add_argument("--degree", type=int, choices=(1, 3), default=3, help="surface degree (default 3)")
-    c.add_argument("--no-triangles", action="store_true", help="leave the leftover triangles out")
+    for parameter in CAD_PARAMETERS:        # --degree, --no-triangles
+        _add_option(c, parameter)
     _add_core_options(c)
     return p
 
@@ -201,7 +196,7 @@ def cmd_convert(args):
     check_outputs([("the input mesh", args.mesh)],
                   [("-o", args.output), ("--iges", args.iges), ("--json", args.json), ("--png", args.png)])
     report = run_convert(args.mesh, args.output, iges_path=args.iges, json_path=args.json, png_path=args.png,
-                         params=_params(args), degree=args.degree, keep_triangles=not args.no_triangles,
+                         params=_params(args), **{p.name: getattr(args, p.name) for p in CAD_PARAMETERS},
                          progress=_progress, timings=args.timings)
     _print_warnings(report.get("warnings", []))
     _print_summary(summary_line(args.mesh, report))

@@ -1,15 +1,26 @@
-"""The parametric QuadPatch document object (``Part::FeaturePython``).
+"""The parametric QuadPatch document object (``Part::FeaturePython``): App side only.
 
 The feature keeps nothing but its properties: every recompute rebuilds the
 decomposition and the B-spline shape from the linked mesh, so a saved document
 holds only the source mesh, the parameters and the last results, and the proxy
-itself has no state worth saving (see ``dumps``).  This module never imports
-FreeCADGui; the view provider is attached only when the GUI is up.
+itself has no state worth saving (see ``dumps``).
+
+Why no GUI here: this module must work in freecadcmd, so it imports nothing
+from ``gui`` (as FreeCAD's Draft keeps its proxies GUI-free).  The GUI side
+joins in through :mod:`freecad.quadpatch.hooks`, which the workbench's
+registration fills in (the background runner, the view provider of restored
+features), and :func:`freecad.quadpatch.make.make_patches` attaches the view
+provider of a new feature.
+
+The parameter properties, their defaults, the macro keywords and the
+preferences keys all come from :mod:`freecad.quadpatch.core.parameters`.
 """
 import math
 
+from . import hooks
 from .fcenv import load_freecad
-from .core.model import METHODS, MeshError, Params, plain_flag, plain_number, shown
+from .core.model import MeshError, Params, plain_flag, plain_number, shown
+from .core.parameters import BY_PROPERTY, CAD, CORE, DEGREES, METHODS, PREFERENCES, PARAMETERS as DECLARED
 
 FreeCAD = load_freecad()
 import Part  # noqa: E402  (must follow FreeCAD)
@@ -18,61 +29,20 @@ QT_TRANSLATE_NOOP = FreeCAD.Qt.QT_TRANSLATE_NOOP
 
 TYPE = "QuadPatch"          # proxy Type, used to recognise our features
 PROXY_VERSION = 1
-PREFERENCES = "User parameter:BaseApp/Preferences/Mod/QuadPatch"
 
 # Property flags (App::PropertyType): results are read-only in the editor and
 # are outputs, so writing them does not mark the feature for recompute.
 _READ_ONLY, _HIDDEN, _OUTPUT = 1, 4, 8
 
-# name, type, group, tooltip, default.  Angles are degrees in the document
-# (FreeCAD's unit for App::PropertyAngle) and radians in the core.  The
-# decomposition's defaults are the core's own (Params()).
-_CORE = Params()
-
-
-def _degrees(radians):
-    # Rounded so that 2*pi/3 shows as 120 (not 119.99999999999999); radians()
-    # of the rounded value gives the core's default back exactly.
-    return round(math.degrees(radians), 9)
-
-
-PARAMETERS = (
-    ("Qmax", "App::PropertyAngle", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Largest quad quality Q (Eq. 1 of the paper) that may be formed; "
-                       "the paper uses 90 degrees. Larger values form more, less regular quads."),
-     _degrees(_CORE.q_max)),
-    ("PhiMin", "App::PropertyAngle", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Smallest dihedral angle between the two triangles of a quad; "
-                       "sharper folds are never merged. The paper uses 150 degrees."), _degrees(_CORE.phi_min)),
-    ("Method", "App::PropertyEnumeration", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "'paper' reproduces the published method, "
-                       "'improved' is QuadPatch's own refinement."), _CORE.method),
-    ("LeftoverPrice", "App::PropertyFloat", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Improved method: what one leftover triangle costs, in patches, when "
-                       "small patches are re-packed. 0.4 gives the fewest patches, 1 the fewest CAD faces."),
-     _CORE.leftover_price),
-    ("PhiFloor", "App::PropertyAngle", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Improved method: isolated folds (noise, not part of a crease) may be "
-                       "merged down to this dihedral angle instead of PhiMin; PhiMin or more turns it off."),
-     _degrees(_CORE.phi_floor)),
-    ("MinPolygonQuads", "App::PropertyInteger", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Quad regions with fewer quads are dropped and their "
-                       "triangles left over."), _CORE.min_polygon_quads),
-    ("MinPatchQuads", "App::PropertyInteger", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Patches with fewer quads are dissolved into leftover triangles "
-                       "(1 keeps every patch)."), _CORE.min_patch_quads),
-    ("Periodic", "App::PropertyBool", "Decomposition",
-     QT_TRANSLATE_NOOP("App::Property", "Allow patches that close on themselves (tubes, tori)."), _CORE.periodic),
-    ("Degree", "App::PropertyInteger", "Surface",
-     QT_TRANSLATE_NOOP("App::Property", "Degree of each patch's B-spline surface: 1 (bilinear) "
-                       "or 3 (bicubic)."), 3),
-    ("KeepTriangles", "App::PropertyBool", "Surface",
-     QT_TRANSLATE_NOOP("App::Property", "Keep the leftover triangles as planar faces so that the "
-                       "shape stays closed."), True),
-)
-PARAMETER_NAMES = tuple(p[0] for p in PARAMETERS)
-ANGLE_NAMES = tuple(p[0] for p in PARAMETERS if p[1] == "App::PropertyAngle")   # degrees here, radians in the core
-DEGREES = (1, 3)   # what cad.build_shape builds: bilinear or bicubic faces
+#: (property, type, group, tooltip, default) per declared parameter.  Angles
+#: are degrees in the document (FreeCAD's unit for App::PropertyAngle) and
+#: radians in the core.
+PARAMETERS = tuple((p.prop, p.property_type, p.property_group, QT_TRANSLATE_NOOP("App::Property", p.tooltip),
+                    p.to_property(p.default)) for p in DECLARED)
+PARAMETER_NAMES = tuple(p.prop for p in DECLARED)
+ANGLE_NAMES = tuple(p.prop for p in DECLARED if p.kind == "angle")   # degrees here, radians in the core
+__all__ = ["DEGREES", "METHODS", "PREFERENCES", "MeshError", "Params", "QuadPatchError", "QuadPatchFeature", "build",
+           "is_quadpatch", "parameters", "preference_defaults", "set_parameters", "set_runner"]
 
 RESULTS = (
     ("Patches", "App::PropertyInteger", QT_TRANSLATE_NOOP("App::Property", "Number of quadrangulated patches.")),
@@ -105,20 +75,24 @@ class QuadPatchError(MeshError):
 
 
 def preference_defaults():
-    """Default parameters: the user's preferences (Preferences -> QuadPatch) over the built-in ones."""
+    """Default parameters: the user's preferences (Preferences -> QuadPatch) over the built-in ones.
+
+    The keys are the property names; a word choice (Method) is stored as its
+    index, as the preferences page's combo box always stored it.
+    """
     grp = FreeCAD.ParamGet(PREFERENCES)
-    values = {}
-    for name, ptype, _group, _tip, default in PARAMETERS:
-        if ptype in ("App::PropertyAngle", "App::PropertyFloat"):
-            values[name] = grp.GetFloat(name, default)
-        elif ptype == "App::PropertyEnumeration":
-            index = grp.GetInt(name, METHODS.index(default))
-            values[name] = METHODS[index] if 0 <= index < len(METHODS) else default
-        elif ptype == "App::PropertyBool":
-            values[name] = grp.GetBool(name, default)
-        else:
-            values[name] = grp.GetInt(name, default)
-    return values
+    return {p.prop: _preference(grp, p, p.to_property(p.default)) for p in DECLARED}
+
+
+def _preference(grp, p, default):
+    if p.stored_as_index:
+        index = grp.GetInt(p.prop, p.choices.index(default))
+        return p.choices[index] if 0 <= index < len(p.choices) else default
+    if p.kind in ("angle", "float"):
+        return grp.GetFloat(p.prop, default)
+    if p.kind == "bool":
+        return grp.GetBool(p.prop, default)
+    return grp.GetInt(p.prop, default)
 
 
 def _value(prop):
@@ -129,6 +103,10 @@ def _value(prop):
 def parameters(obj):
     """The feature's parameters as a plain dict (property name -> value)."""
     return {name: _value(getattr(obj, name)) for name in PARAMETER_NAMES}
+
+
+#: make_patches keyword -> property; angles given as keywords are radians like the core's Params.
+_KEYWORDS = {p.name: p.prop for p in DECLARED}
 
 
 def set_parameters(obj, values):
@@ -144,40 +122,35 @@ def set_parameters(obj, values):
         if name not in PARAMETER_NAMES:
             raise QuadPatchError(f"unknown QuadPatch parameter {shown(key)}; known: "
                                  f"{', '.join(sorted(set(_KEYWORDS) | set(PARAMETER_NAMES)))}")
-        plain = _plain_property_value(key, name, value)
+        plain = _plain_property_value(key, BY_PROPERTY[name], value)
         try:
             setattr(obj, name, plain)
         except (TypeError, ValueError) as exc:
             raise QuadPatchError(f"parameter {key}={shown(value)} is refused: {exc}") from None
 
 
-_PROPERTY_TYPES = {p[0]: p[1] for p in PARAMETERS}
-
-
-def _plain_property_value(key, name, value):
-    """value for property ``name`` as FreeCAD wants it (degrees for a radian keyword), or QuadPatchError."""
-    ptype = _PROPERTY_TYPES[name]
+def _plain_kind(p, value):
+    """(value as a plain Python value of the property's kind or None, the kind in words)."""
+    ptype = p.property_type
     if ptype == "App::PropertyBool":
-        plain, kind = plain_flag(value), "True or False"
-    elif ptype == "App::PropertyEnumeration":
-        plain, kind = (str(value) if isinstance(value, str) else None), f"one of {', '.join(METHODS)}"
-    else:
-        plain = plain_number(value, whole=ptype == "App::PropertyInteger")
-        kind = "a whole number" if ptype == "App::PropertyInteger" else "a finite number"
+        return plain_flag(value), "True or False"
+    if ptype == "App::PropertyEnumeration":
+        return (str(value) if isinstance(value, str) else None), f"one of {', '.join(p.choices)}"
+    whole = ptype == "App::PropertyInteger"
+    return plain_number(value, whole=whole), ("a whole number" if whole else "a finite number")
+
+
+def _plain_property_value(key, p, value):
+    """value for property ``p.prop`` as FreeCAD wants it (degrees for a radian keyword), or QuadPatchError."""
+    plain, kind = _plain_kind(p, value)
     if plain is None:
         raise QuadPatchError(f"parameter {key}={shown(value)} is refused: it must be {kind}")
-    if name in ANGLE_NAMES and key != name:
+    if p.kind == "angle" and key != p.prop:
         plain = math.degrees(plain)   # keyword arguments follow the core: radians
-    if name in ANGLE_NAMES and abs(plain) > 360:
+    if p.kind == "angle" and abs(plain) > 360:
         # App::PropertyAngle would clamp it to 360 degrees without a word.
         raise QuadPatchError(f"parameter {key}={shown(value)} is refused: it must be within 360 degrees (2*pi)")
     return plain
-
-
-# make_patches keyword -> property; angles given as keywords are radians like the core's Params.
-_KEYWORDS = {"q_max": "Qmax", "phi_min": "PhiMin", "method": "Method", "min_polygon_quads": "MinPolygonQuads",
-             "min_patch_quads": "MinPatchQuads", "leftover_price": "LeftoverPrice", "phi_floor": "PhiFloor",
-             "periodic": "Periodic", "degree": "Degree", "keep_triangles": "KeepTriangles"}
 
 
 def is_quadpatch(obj):
@@ -206,7 +179,7 @@ class QuadPatchFeature:
                 continue
             obj.addProperty(ptype, name, group, tip)
             if ptype == "App::PropertyEnumeration":
-                setattr(obj, name, list(METHODS))
+                setattr(obj, name, list(BY_PROPERTY[name].choices))
             setattr(obj, name, default)
         for name, ptype, tip in RESULTS:
             if name not in present:
@@ -235,9 +208,8 @@ class QuadPatchFeature:
 
     def onDocumentRestored(self, obj):
         self.ensure_properties(obj)
-        if FreeCAD.GuiUp:
-            from .gui.view_provider import ensure_view_provider_later
-            ensure_view_provider_later(obj)
+        for hook in hooks.on_restored:     # the GUI's, if it is up: our view provider
+            hook(obj)
 
     # Only JSON-safe state: FreeCAD 0.20 calls __getstate__/__setstate__,
     # 0.21 and later dumps/loads.
@@ -294,14 +266,20 @@ class StageProgress:
             self.bar = None
 
 
+def _on_this_thread(compute, bar):
+    return compute(bar.show)
+
+
+def set_runner(runner=None):
+    """Run every recompute's work through ``runner(compute, bar)`` from now on (None: on this thread)."""
+    hooks.runner = runner
+
+
 def _run(compute, label):
-    """compute(progress) with a progress bar; in the GUI on a worker thread so the window stays live."""
+    """compute(progress) with a progress bar, through the GUI's runner if it set one (see hooks)."""
     bar = StageProgress(label)
     try:
-        if FreeCAD.GuiUp:
-            from .gui.background import run_in_background
-            return run_in_background(compute, bar)
-        return compute(bar.show)
+        return (hooks.runner or _on_this_thread)(compute, bar)
     finally:
         bar.close()
 
@@ -314,33 +292,43 @@ def build(obj):
     from .core import decompose
     from .cad import build_shape, check_cad_memory
 
-    source = obj.Source
-    if source is None:
-        raise MeshError("no source mesh is linked (property Source is empty)")
-    if not source.isDerivedFrom("Mesh::Feature"):
-        raise MeshError(f"the source {source.Label!r} is not a mesh object")
-    values = parameters(obj)
-    if values["Method"] not in METHODS:
-        raise MeshError(f"parameter Method must be one of {', '.join(METHODS)}")
-    params = Params(q_max=math.radians(values["Qmax"]), phi_min=math.radians(values["PhiMin"]),
-                    min_polygon_quads=int(values["MinPolygonQuads"]), min_patch_quads=int(values["MinPatchQuads"]),
-                    leftover_price=float(values["LeftoverPrice"]), phi_floor=math.radians(values["PhiFloor"]),
-                    periodic=bool(values["Periodic"]),
-                    method=str(values["Method"])).validated()
+    source = _checked_source(obj.Source)
+    params, cad = _layer_arguments(parameters(obj))
     vertices, triangles = source_arrays(source)
-    degree, keep = int(values["Degree"]), bool(values["KeepTriangles"])
     check_cad_memory(len(triangles))     # before the work, as run_convert does
 
     def compute(progress):
         # Only numpy and new Part shapes in here: it may run on a worker thread.
         dec = decompose(vertices, triangles, params=params, progress=progress)
-        return dec, build_shape(dec, degree=degree, keep_triangles=keep, progress=progress, memory_guard=False)
+        return dec, build_shape(dec, **cad, progress=progress, memory_guard=False)
 
     dec, res = _run(compute, obj.Label)
-    report = res.report
+    res.shape.Placement = source.Placement    # built in the mesh's own coordinates
+    return res.shape, _results(dec, res.report), res.face_patch
+
+
+def _checked_source(source):
+    if source is None:
+        raise MeshError("no source mesh is linked (property Source is empty)")
+    if not source.isDerivedFrom("Mesh::Feature"):
+        raise MeshError(f"the source {source.Label!r} is not a mesh object")
+    return source
+
+
+def _layer_arguments(values):
+    """(validated Params, build_shape keywords) from the properties' values."""
+    for p in DECLARED:
+        if p.property_type == "App::PropertyEnumeration" and values[p.prop] not in p.choices:
+            raise MeshError(f"parameter {p.prop} must be one of {', '.join(p.choices)}")
+    params = Params(**{p.name: p.from_property(values[p.prop]) for p in CORE}).validated()
+    return params, {p.name: p.from_property(values[p.prop]) for p in CAD}
+
+
+def _results(dec, report):
+    """The Result properties' values of a decomposition and its shape's report."""
     total = len(dec.triangles)
     covered = total - len(dec.leftover_triangles)
-    results = {
+    return {
         "Patches": len(dec.patches),
         "Quads": sum(p.quads for p in dec.patches),
         "Coverage": round(100.0 * covered / total, 2) if total else 0.0,
@@ -352,8 +340,6 @@ def build(obj):
         "MaxDeviation": float(report["max_vertex_distance"]),
         "Status": "OK",
     }
-    res.shape.Placement = source.Placement    # built in the mesh's own coordinates
-    return res.shape, results, res.face_patch
 
 
 def source_arrays(source):
@@ -370,42 +356,3 @@ def source_arrays(source):
     vertices, triangles = mesh_to_arrays(local_mesh(source))
     exact = exact_local_vertices(source, vertices)
     return (vertices if exact is None else exact), triangles
-
-
-def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):
-    """Create a QuadPatch feature decomposing ``mesh_obj`` (a Mesh::Feature) and return it.
-
-    Keyword parameters follow the core and CAD layers (q_max, phi_min and
-    phi_floor in radians, method, leftover_price, min_polygon_quads,
-    min_patch_quads, periodic, degree, keep_triangles) or use the property
-    names (Qmax, PhiMin and PhiFloor in degrees); missing ones come
-    from the preferences.  The mesh is hidden in the GUI, never modified.
-    With recompute=True a mesh that cannot be processed raises QuadPatchError
-    (a MeshError) and leaves the document as it was.
-    """
-    if mesh_obj is None or not hasattr(mesh_obj, "isDerivedFrom") or not mesh_obj.isDerivedFrom("Mesh::Feature"):
-        raise QuadPatchError(f"make_patches needs a Mesh object, got {mesh_obj!r}")
-    doc = mesh_obj.Document
-    obj = doc.addObject("Part::FeaturePython", name)
-    try:
-        QuadPatchFeature(obj)
-        obj.Label = f"{mesh_obj.Label} patches"
-        set_parameters(obj, preference_defaults())
-        set_parameters(obj, params)
-        obj.Source = mesh_obj
-        if FreeCAD.GuiUp:
-            from .gui.view_provider import ViewProviderQuadPatch
-            ViewProviderQuadPatch(obj.ViewObject)
-            mesh_obj.ViewObject.Visibility = False
-        if recompute:
-            doc.recompute([obj])       # obj.recompute() would leave it touched: built twice
-            if not obj.isValid():      # an unexpected exception, already reported by FreeCAD
-                raise QuadPatchError(f"{mesh_obj.Label}: {obj.getStatusString()}")
-            if obj.Status != "OK":
-                raise QuadPatchError(f"{mesh_obj.Label}: {obj.Status}")
-    except Exception:
-        if FreeCAD.GuiUp and mesh_obj.ViewObject is not None:
-            mesh_obj.ViewObject.Visibility = True
-        doc.removeObject(obj.Name)
-        raise
-    return obj

@@ -6,11 +6,14 @@ when the repository sits in FreeCAD's ``Mod/`` folder) imports it too.  Both
 can happen in one session, and a module body runs once per interpreter, but
 a second copy of the package elsewhere on the path would be a different
 file: hence the explicit check on the workbench list as well.
+
+Registering also adds the preferences page (built from the parameter
+declaration) and plugs the GUI into the feature (gui.install).
 """
 import FreeCAD
 import FreeCADGui
 
-from .gui import RESOURCES, icon
+from .gui import RESOURCES, icon, install
 
 QT_TRANSLATE_NOOP = FreeCAD.Qt.QT_TRANSLATE_NOOP
 WORKBENCH = "QuadPatchWorkbench"
@@ -41,8 +44,10 @@ def register():
     """Add the workbench and its preference page unless this session already has them."""
     if WORKBENCH in FreeCADGui.listWorkbenches():
         return False
+    from .gui.preferences import QuadPatchPreferences
     FreeCADGui.addIconPath(RESOURCES + "/icons")
-    FreeCADGui.addPreferencePage(RESOURCES + "/ui/preferences.ui", "QuadPatch")
+    FreeCADGui.addPreferencePage(QuadPatchPreferences, "QuadPatch")
+    install()     # background recomputes; restored features get their view provider
     FreeCADGui.addWorkbench(QuadPatchWorkbench())
     return True
 

@@ -141,9 +141,7 @@ def full_session():
     panel = vp.panel
     opened = FreeCADGui.Control.activeDialog()
     before = feature.parameters(obj)
-    shown = {name: {"tooltip": bool(w.toolTip()), "value": w.value() if hasattr(w, "value") else None,
-                    "minimum": w.minimum() if hasattr(w, "minimum") else None}
-             for name, w in panel.widgets.items()}
+    shown = {name: editor_facts(w) for name, w in panel.widgets.items()}
     panel.widgets["KeepTriangles"].setChecked(False)
     panel.widgets["Qmax"].setValue(60.0)
     press("Apply")
@@ -239,10 +237,18 @@ def full_session():
         progress("failing", 0.0)
         raise feature.MeshError("bad on purpose")
 
-    value = run_in_background(slow, StageProgress("test"))
+    def run(compute, bar):
+        """As the feature runs its work: the bar is closed whatever happens (a bar left
+        running makes FreeCAD refuse to close its main window)."""
+        try:
+            return run_in_background(compute, bar)
+        finally:
+            bar.close()
+
+    value = run(slow, StageProgress("test"))
     tick_timer.stop()
     try:
-        run_in_background(failing, StageProgress("test"))
+        run(failing, StageProgress("test"))
         raised = None
     except feature.MeshError as exc:
         raised = str(exc)
@@ -264,7 +270,7 @@ def full_session():
         return "finished"
 
     try:
-        outcome = run_in_background(counting, AbortingBar("test"))
+        outcome = run(counting, AbortingBar("test"))
     except FreeCAD.Base.FreeCADAbort:
         outcome = "aborted"
     note("background", value=value, ticks_while_working=len(ticks), raised=raised,
@@ -277,11 +283,16 @@ def full_session():
     def edit_preferences():
         for w in QtGui.QApplication.topLevelWidgets():
             if isinstance(w, QtGui.QDialog) and w.isVisible() and not isinstance(w, QtGui.QMessageBox):
-                seen["groups"] = item_texts(w)
-                widgets = {x.objectName(): x for x in w.findChildren(QtGui.QWidget)
-                           if x.metaObject().className().startswith("Gui::Pref") and x.isVisible()}
-                seen["widgets"] = sorted(widgets)
-                widgets["Qmax"].setValue(70.0)
+                try:
+                    seen["groups"] = item_texts(w)
+                    page = w.findChild(QtGui.QWidget, "QuadPatchPreferences")
+                    widgets = {x.objectName(): x for x in (page.findChildren(QtGui.QWidget) if page else [])
+                               if isinstance(x, EDITORS) and x.isVisible()}
+                    seen["widgets"] = sorted(widgets)
+                    seen["editors"] = {name: editor_facts(x) for name, x in widgets.items()}
+                    widgets["Qmax"].setValue(70.0)
+                except Exception:          # recorded, and the dialog closed all the same
+                    seen["error"] = traceback.format_exc()
                 w.accept()
 
     prefs_timer = QtCore.QTimer()
@@ -290,9 +301,27 @@ def full_session():
     FreeCADGui.showPreferences("QuadPatch", 0)
     prefs_timer.stop()
     saved = FreeCAD.ParamGet(feature.PREFERENCES).GetFloat("Qmax", -1.0)
-    made = feature.make_patches(make_grid_mesh(doc, "Grid3"))
+    from freecad.quadpatch import make_patches
+    made = make_patches(make_grid_mesh(doc, "Grid3"))
     note("preferences", saved_qmax=saved, new_feature_qmax=made.Qmax.Value, **seen)
     FreeCAD.closeDocument(doc.Name)
+
+
+EDITORS = (QtGui.QAbstractSpinBox, QtGui.QComboBox, QtGui.QCheckBox)
+
+
+def editor_facts(w):
+    """What a parameter's editor offers: its kind, value, range or choices, and whether it has a tooltip."""
+    facts = {"tooltip": bool(w.toolTip()), "type": w.metaObject().className(),
+             "value": w.value() if hasattr(w, "value") else None,
+             "minimum": w.minimum() if hasattr(w, "minimum") else None,
+             "maximum": w.maximum() if hasattr(w, "maximum") else None}
+    if isinstance(w, QtGui.QComboBox):
+        facts["choices"] = [w.itemText(i) for i in range(w.count())]
+        facts["value"] = w.currentText()
+    elif isinstance(w, QtGui.QCheckBox):
+        facts["value"] = w.isChecked()
+    return facts
 
 
 def item_texts(widget):

@@ -14,6 +14,11 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from . import parameters
+from .parameters import BY_NAME, CORE as CORE_PARAMETERS
+
+METHODS = parameters.METHODS
+
 
 class MeshError(ValueError):
     """The input mesh cannot be processed; the message says why in one sentence.
@@ -23,7 +28,6 @@ class MeshError(ValueError):
     """
 
 
-METHODS = ("paper", "improved")
 
 
 def shown(value) -> str:
@@ -69,40 +73,29 @@ def plain_flag(value) -> Optional[bool]:
     return None
 
 
+def _declared_fields(cls):
+    """Give ``cls`` one annotated field per core parameter of the declaration, in its order, with its default.
+
+    Why: the declaration (core/parameters.py) is the one place a parameter's
+    name, type and default are written.
+    """
+    cls.__annotations__ = {p.name: p.python_type for p in CORE_PARAMETERS}
+    for p in CORE_PARAMETERS:
+        setattr(cls, p.name, p.default)
+    return cls
+
+
 @dataclass(frozen=True)
+@_declared_fields
 class Params:
     """Parameters of the decomposition (angles in radians).
 
-    q_max:    quads whose quality Q (Eq. 1 of the paper) exceeds this are never
-              formed.  The paper uses pi/2.
-    phi_min:  a quad whose dihedral angle is below this gets Q = 2*pi, i.e. it
-              is refused unless q_max >= 2*pi.  The paper uses 5*pi/6.
-    min_polygon_quads: rectilinear polygons with fewer quads are dropped and
-              their triangles left over (the paper drops single-quad ones).
-    leftover_price: (improved) what one leftover triangle costs, in patches,
-              when small-patch zones are re-packed exactly.  1 gives the
-              fewest CAD faces (patches + leftover triangles); below 1/2 a 1x1
-              patch is not worth its face and is dissolved, which gives the
-              fewest patches.  Default 0.4.
-    phi_floor: (improved) folds that are noise -- not part of a long,
-              line-like crease -- are refused only below this dihedral angle
-              instead of phi_min (the paper's own suggestion to relax phi_min
-              where the surface is rough).  phi_floor >= phi_min turns it off.
-    min_patch_quads: patches with fewer quads are dissolved and their
-              triangles left over (1 keeps every patch: a 1x1 patch is still
-              one CAD face instead of two triangles).
-    periodic: allow patches that close on themselves (tubes, tori).
-    method:   "paper" reproduces the paper; "improved" is QuadPatch's own.
+    One field per core parameter of :data:`freecad.quadpatch.core.parameters.PARAMETERS`
+    (q_max, phi_min, min_polygon_quads, min_patch_quads, leftover_price,
+    phi_floor, periodic, method), where each one's meaning, default and valid
+    range are declared; "paper" reproduces the paper, "improved" is
+    QuadPatch's own method.
     """
-
-    q_max: float = math.pi / 2
-    phi_min: float = 5 * math.pi / 6
-    min_polygon_quads: int = 2
-    min_patch_quads: int = 1
-    leftover_price: float = 0.4
-    phi_floor: float = 2 * math.pi / 3
-    periodic: bool = True
-    method: str = "improved"
 
     def validated(self) -> "Params":
         """A copy holding plain Python values, each checked; MeshError naming the first bad one.
@@ -118,37 +111,31 @@ class Params:
 
 
 PARAM_NAMES = tuple(f.name for f in fields(Params))
-_RANGES = {                   # number parameter -> (test, the range in words)
-    "q_max": (lambda x: x >= 0, ">= 0"),
-    "phi_min": (lambda x: 0 <= x <= 2 * math.pi, "between 0 and 2*pi"),
-    "phi_floor": (lambda x: 0 <= x <= 2 * math.pi, "between 0 and 2*pi"),
-    "leftover_price": (lambda x: x > 0, "> 0"),
-}
 
 
 def _checked(name, value):
-    """One Params field as a plain Python value, or MeshError saying what it must be."""
-    if name == "periodic":
+    """One Params field as a plain Python value, or MeshError saying what it must be (see the declaration)."""
+    p = BY_NAME[name]
+    if p.kind == "bool":
         flag = plain_flag(value)
         if flag is None:
-            raise MeshError(f"parameter periodic must be True or False, got {shown(value)}")
+            raise MeshError(f"parameter {name} must be True or False, got {shown(value)}")
         return flag
-    if name == "method":
-        if not isinstance(value, str) or value not in METHODS:
-            raise MeshError(f"parameter method must be one of {', '.join(METHODS)}, got {shown(value)}")
-        return str(value)
-    if name in _RANGES:
-        number = plain_number(value)
-        if number is None:
-            raise MeshError(f"parameter {name} must be a finite number, got {shown(value)}")
-        in_range, words = _RANGES[name]
-        if not in_range(number):
-            raise MeshError(f"parameter {name} must be {words}, got {number!r}")
-        return number
-    count = plain_number(value, whole=True)          # min_polygon_quads, min_patch_quads
-    if count is None or count < 1:
-        raise MeshError(f"parameter {name} must be a whole number >= 1, got {shown(value)}")
-    return count
+    if p.kind == "choice":
+        if not isinstance(value, p.python_type) or value not in p.choices:
+            raise MeshError(f"parameter {name} must be {p.range_words()}, got {shown(value)}")
+        return p.python_type(value)
+    if p.kind == "int":
+        count = plain_number(value, whole=True)
+        if count is None or not p.in_range(count):
+            raise MeshError(f"parameter {name} must be a whole number {p.range_words()}, got {shown(value)}")
+        return count
+    number = plain_number(value)
+    if number is None:
+        raise MeshError(f"parameter {name} must be a finite number, got {shown(value)}")
+    if not p.in_range(number):
+        raise MeshError(f"parameter {name} must be {p.range_words()}, got {number!r}")
+    return number
 
 
 @dataclass

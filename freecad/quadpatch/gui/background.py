@@ -64,8 +64,15 @@ def run_in_background(compute, bar, slice_seconds=0.05):
     # say so before the window is busy with it.
     _message(f"QuadPatch {bar.label}: displaying the result...")
     FreeCADGui.updateGui()
-    if aborted is not None:
-        raise aborted
-    if state["error"] is not None:
-        raise state["error"]
-    return state["result"]
+    error = aborted if aborted is not None else state["error"]
+    result, aborted = state["result"], None
+    state.clear()
+    if error is None:
+        return result
+    try:
+        raise error
+    finally:
+        # No frame -> exception -> traceback -> frame cycle: it would keep the
+        # caller's progress bar alive (and FreeCAD's main window refusing to
+        # close) until the garbage collector happens to run.
+        del error

@@ -1,4 +1,4 @@
-"""Face colours like the paper's figures: each patch its own blue, leftover triangles green.
+"""Face colours in the 3D view: the scheme of :mod:`freecad.quadpatch.colours`, the PNG's too.
 
 How a per-face colour reaches the 3D view differs between FreeCAD versions:
 
@@ -12,27 +12,11 @@ How a per-face colour reaches the 3D view differs between FreeCAD versions:
 
 :func:`apply_face_colours` picks the way by feature test, not by version.
 """
-import colorsys
-
 import FreeCAD
 
-TRIANGLE_GREEN = (0.30, 0.75, 0.30)
-_GOLDEN = 0.6180339887498949
+from ..colours import face_rgb
+
 _OPAQUE = 0.0      # a transparency, as DiffuseColor holds it up to 0.21
-
-
-def patch_colour(index):
-    """A blue shade for patch ``index``; neighbouring indices differ visibly, always the same for an index."""
-    t = (index * _GOLDEN) % 1.0
-    hue = 0.55 + 0.12 * t                       # cyan-blue .. blue
-    saturation = 0.45 + 0.45 * ((index * 0.37) % 1.0)
-    value = 0.60 + 0.40 * ((index * _GOLDEN * 2.0) % 1.0)
-    return colorsys.hsv_to_rgb(hue, saturation, value)
-
-
-def face_rgb(face_patch):
-    """(r, g, b) for faces whose patch indices are ``face_patch`` (-1 = leftover triangle)."""
-    return [tuple(TRIANGLE_GREEN if k < 0 else patch_colour(k)) for k in face_patch]
 
 
 def face_colours(face_patch):

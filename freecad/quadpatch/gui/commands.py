@@ -170,6 +170,8 @@ def import_exact(path, doc=None):
 
 
 def register():
+    from . import install
+    install()          # the commands' recomputes run in the background
     FreeCADGui.addCommand("QuadPatch_Decompose", DecomposeCommand())
     FreeCADGui.addCommand("QuadPatch_Export", ExportCommand())
     FreeCADGui.addCommand("QuadPatch_ImportExact", ImportExactCommand())

@@ -8,19 +8,11 @@ import FreeCADGui
 from PySide import QtCore, QtGui
 
 from .. import feature
+from ..core.parameters import BY_PROPERTY, PARAMETERS
 from . import icon
+from .editors import editor_value, label, make_editor, set_editor_value
 
 tr = FreeCAD.Qt.translate
-
-# property -> (minimum, maximum, step, decimals or None for integers, suffix)
-RANGES = {
-    "Qmax": (0.0, 360.0, 5.0, 1, " \u00b0"),
-    "PhiMin": (0.0, 180.0, 5.0, 1, " \u00b0"),
-    "LeftoverPrice": (0.01, 10.0, 0.1, 2, ""),     # the core needs > 0
-    "PhiFloor": (0.0, 180.0, 5.0, 1, " \u00b0"),
-    "MinPolygonQuads": (1, 100000, 1, None, ""),
-    "MinPatchQuads": (1, 100000, 1, None, ""),
-}
 
 
 def _buttons(*names):
@@ -42,12 +34,9 @@ class QuadPatchTaskPanel:
         self.form.setWindowIcon(QtGui.QIcon(icon("QuadPatchFeature")))
         layout = QtGui.QFormLayout(self.form)
         self.widgets = {}
-        tips = {p[0]: p[3] for p in feature.PARAMETERS}
-        for name in feature.PARAMETER_NAMES:
-            widget = self._make_widget(name)
-            widget.setToolTip(tr("App::Property", tips[name]))
-            self.widgets[name] = widget
-            layout.addRow(tr("QuadPatch", name), widget)
+        for p in PARAMETERS:
+            self.widgets[p.prop] = make_editor(p)
+            layout.addRow(label(p), self.widgets[p.prop])
         self.results = QtGui.QLabel()
         self.results.setWordWrap(True)     # the combo view is narrow: the numbers must not be cut off
         self.results.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
@@ -55,42 +44,12 @@ class QuadPatchTaskPanel:
         self.show_parameters(self.saved)
         self.show_results()
 
-    def _make_widget(self, name):
-        if name in ("Method", "Degree"):
-            widget = QtGui.QComboBox()
-            widget.addItems([str(x) for x in (feature.METHODS if name == "Method" else feature.DEGREES)])
-        elif name in ("Periodic", "KeepTriangles"):
-            widget = QtGui.QCheckBox()
-        else:
-            low, high, step, decimals, suffix = RANGES[name]
-            widget = QtGui.QSpinBox() if decimals is None else QtGui.QDoubleSpinBox()
-            if decimals is not None:
-                widget.setDecimals(decimals)
-            widget.setRange(low, high)
-            widget.setSingleStep(step)
-            widget.setSuffix(suffix)
-        return widget
-
     def show_parameters(self, values):
         for name, value in values.items():
-            widget = self.widgets[name]
-            if isinstance(widget, QtGui.QComboBox):
-                widget.setCurrentIndex(max(0, widget.findText(str(value))))
-            elif isinstance(widget, QtGui.QCheckBox):
-                widget.setChecked(bool(value))
-            else:
-                widget.setValue(value)
+            set_editor_value(self.widgets[name], value)
 
     def values(self):
-        out = {}
-        for name, widget in self.widgets.items():
-            if isinstance(widget, QtGui.QComboBox):
-                out[name] = int(widget.currentText()) if name == "Degree" else widget.currentText()
-            elif isinstance(widget, QtGui.QCheckBox):
-                out[name] = widget.isChecked()
-            else:
-                out[name] = widget.value()
-        return out
+        return {name: editor_value(BY_PROPERTY[name], widget) for name, widget in self.widgets.items()}
 
     def show_results(self):
         o = self.obj
