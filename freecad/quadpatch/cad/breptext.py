@@ -173,6 +173,10 @@ class BrepText:
         return self._add("Co", tuple(children))
 
     # ---- output -------------------------------------------------------------
+    def numbers(self) -> np.ndarray:
+        """(N,) float64: every queued number, in the order the records index them."""
+        return np.concatenate(self._arrays) if self._size else np.zeros(0)
+
     def text(self, root) -> str:
         counts = [len(self.shapes[k]) for k in _KINDS]
         total = sum(counts)
