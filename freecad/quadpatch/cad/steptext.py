@@ -24,7 +24,7 @@ otherwise every shell goes in one SHELL_BASED_SURFACE_MODEL.
 from __future__ import annotations
 
 import datetime
-from typing import Dict, List, Tuple
+from typing import List, Tuple
 
 import numpy as np
 
