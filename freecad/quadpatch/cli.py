@@ -115,7 +115,9 @@ def parser():
     c.add_argument("-o", "--output", required=True, metavar="OUT.step", help="STEP file to write")
     c.add_argument("--iges", metavar="OUT.igs", help="also write IGES")
     c.add_argument("--json", metavar="REPORT.json", help="write the report as JSON")
-    c.add_argument("--png", metavar="PICTURE.png", help="draw the decomposition")
+    c.add_argument("--png", metavar="PICTURE.png", help="draw the decomposition (each patch its own colour)")
+    c.add_argument("--zebra", metavar="PICTURE.png",
+                   help="draw the surfaces in grey with zebra stripes (they run on smoothly across smooth seams)")
     for parameter in CAD_PARAMETERS:        # --degree, --no-triangles
         _add_option(c, parameter)
     _add_core_options(c)
@@ -194,8 +196,10 @@ def cmd_convert(args):
     """convert: STEP (+ IGES, JSON, PNG) written all or nothing, warnings to stderr, one line to stdout."""
     from .cad.convert import run_convert
     check_outputs([("the input mesh", args.mesh)],
-                  [("-o", args.output), ("--iges", args.iges), ("--json", args.json), ("--png", args.png)])
+                  [("-o", args.output), ("--iges", args.iges), ("--json", args.json), ("--png", args.png),
+                   ("--zebra", args.zebra)])
     report = run_convert(args.mesh, args.output, iges_path=args.iges, json_path=args.json, png_path=args.png,
+                         zebra_path=args.zebra,
                          params=_params(args), **{p.name: getattr(args, p.name) for p in CAD_PARAMETERS},
                          progress=_progress, timings=args.timings)
     _print_warnings(report.get("warnings", []))

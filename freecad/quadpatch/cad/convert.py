@@ -127,13 +127,15 @@ def _stage_cad_files(out, result, mesh_path, paths, tell, seconds):
     if paths["iges"]:
         sizes["iges"] = _staged(out, tell, seconds, "iges", paths["iges"], lambda p: write_iges(shape, p), ".igs",
                                 nothing_written(paths["iges"]))
-    if paths["png"]:
-        from .render import render_png
-        # OBJ files are y-up by convention (bunny, teapot, spot, cow); others z-up
-        up = (0.0, 1.0, 0.0) if os.fspath(mesh_path).lower().endswith(".obj") else (0.0, 0.0, 1.0)
-        view = (0.35, 0.45, 1.0) if up[1] else (1.0, -1.6, 0.9)
-        _staged(out, tell, seconds, "png", paths["png"],
-                lambda p: render_png(shape, result.face_patch, p, view=view, up=up), ".png")
+    # OBJ files are y-up by convention (bunny, teapot, spot, cow); others z-up
+    up = (0.0, 1.0, 0.0) if os.fspath(mesh_path).lower().endswith(".obj") else (0.0, 0.0, 1.0)
+    view = (0.35, 0.45, 1.0) if up[1] else (1.0, -1.6, 0.9)
+    for stage, style in (("png", "patches"), ("zebra", "zebra")):
+        if paths.get(stage):
+            from .render import render_png
+            _staged(out, tell, seconds, stage, paths[stage],
+                    lambda p, style=style: render_png(shape, result.face_patch, p, view=view, up=up, style=style),
+                    ".png")
     return sizes
 
 
@@ -168,14 +170,18 @@ def _report(dec, result, mesh_path, paths, sizes, keep_triangles):
     if paths["iges"]:
         report["iges"] = os.path.abspath(os.fspath(paths["iges"]))
         report["iges_bytes"] = sizes["iges"]
-    if paths["png"]:
-        report["png"] = os.path.abspath(os.fspath(paths["png"]))
+    for picture in ("png", "zebra"):
+        if paths.get(picture):
+            report[picture] = os.path.abspath(os.fspath(paths[picture]))
     return report
 
 
 def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=None,
-                params=None, degree=3, keep_triangles=True, progress=None, timings=False) -> dict:
+                params=None, degree=3, keep_triangles=True, progress=None, timings=False, zebra_path=None) -> dict:
     """Convert one mesh file; returns the JSON-safe report (also written to ``json_path``).
+
+    png_path: a picture of the patches (each its own colour); zebra_path: the
+    same view in grey with zebra stripes, to judge smoothness.
 
     The JSON file leaves out the seconds per stage unless ``timings`` is true,
     so that the same input gives a byte-identical file; the returned report
@@ -186,9 +192,10 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
     that would overwrite the mesh or another output or cannot be written.
     OSError (naming the file) for a write that fails; no file is changed then.
     """
-    paths = {"step": step_path, "iges": iges_path, "json": json_path, "png": png_path}
+    paths = {"step": step_path, "iges": iges_path, "json": json_path, "png": png_path, "zebra": zebra_path}
     check_outputs([("the mesh", mesh_path)], [("the STEP file", step_path), ("the IGES file", iges_path),
-                                              ("the JSON report", json_path), ("the picture", png_path)])
+                                              ("the JSON report", json_path), ("the picture", png_path),
+                                              ("the zebra picture", zebra_path)])
     if params is not None and not isinstance(params, Params):
         raise MeshError("params must be a freecad.quadpatch.core.Params")
     t_all = time.perf_counter()

@@ -5,6 +5,12 @@ on thousands of many-span B-spline faces, and the 3D view needs a display.
 The faces' own control nets are sampled instead (every cell of our surfaces is
 a Bezier piece), leftover triangles are drawn as they are, and a z-buffer with
 Lambert shading writes an RGB PNG with zlib.
+
+Two styles: ``patches`` (each patch its own colour, leftovers in theirs: what
+the decomposition did) and ``zebra`` (neutral grey, lit, with the stripes of a
+striped environment reflected in the surface: what a CAD user inspects for
+smoothness -- stripes run on smoothly across a tangent-continuous seam and
+break at a crease or a kink).
 """
 from __future__ import annotations
 
@@ -116,6 +122,22 @@ def _shaded(tris, rgb, d, right, up2):
     return np.clip(rgb * shade[:, None], 0, 1)
 
 
+def _zebra(tris, d, right, up2, stripes=14):
+    """(K, 3) float colours: grey, lit as _shaded, darkened where the reflected view ray meets a dark stripe.
+
+    The environment is a sphere of horizontal bands (in the picture's up
+    direction); each triangle shows the band its mirror direction points at.
+    """
+    nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    nl = np.linalg.norm(nrm, axis=1)
+    nrm = np.divide(nrm, nl[:, None], out=np.zeros_like(nrm), where=nl[:, None] > 0)
+    nrm *= np.where(nrm @ d < 0, -1.0, 1.0)[:, None]           # facing the viewer
+    mirror = 2.0 * (nrm @ d)[:, None] * nrm - d
+    band = np.floor(stripes * (np.arcsin(np.clip(mirror @ up2, -1, 1)) / np.pi + 0.5)).astype(np.int64)
+    grey = np.where(band % 2 == 0, 0.92, 0.18)
+    return _shaded(tris, np.repeat(grey[:, None], 3, axis=1), d, right, up2)
+
+
 def _covered(ids, px, py, pz, x0, y0, bw, area, w):
     """The pixels (q,) int that triangles ids cover (of their bounding boxes), depth (q,) float and triangle (q,) int.
 
@@ -179,15 +201,15 @@ def _zbuffer(px, py, pz, w, h):
     return owner
 
 
-def rasterise(tris, colours, size=(960, 720), view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
-    """RGB image (h, w, 3) float of triangles (K, 3, 3) with per-triangle colours (K, 3)."""
+def rasterise(tris, colours, size=(960, 720), view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0), style="patches"):
+    """RGB image (h, w, 3) float of triangles (K, 3, 3) with per-triangle colours (K, 3) (or zebra stripes)."""
     w, h = size
     img = np.tile(BACKGROUND, (h, w, 1))
     if len(tris) == 0:
         return img
     d, right, up2 = _camera(view, up)
     px, py, pz = _project(tris, w, h, d, right, up2)
-    col = _shaded(tris, colours, d, right, up2)
+    col = _zebra(tris, d, right, up2) if style == "zebra" else _shaded(tris, colours, d, right, up2)
     owner = _zbuffer(px, py, pz, w, h)
     hit = owner >= 0
     flat = img.reshape(-1, 3)
@@ -211,12 +233,19 @@ def write_png(path, img):
         fh.write(png)
 
 
-def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0)):
-    """Draw ``shape`` with each patch face in its own blue and leftover-triangle faces green.
+STYLES = ("patches", "zebra")
+
+
+def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0),
+               style="patches"):
+    """Draw ``shape``: each patch face in its own colour and leftover-triangle faces in theirs, or in zebra style.
 
     face_patch: one entry per ``shape.Faces`` (patch index, or -1 for a
-    triangle), as returned by build_shape.  The picture is written atomically.
+    triangle), as returned by build_shape.  style: one of STYLES.  The
+    picture is written atomically.
     """
+    if style not in STYLES:
+        raise ValueError(f"style must be one of {', '.join(STYLES)}, got {style!r}")
     from ..atomic import atomic_write
     faces = shape.Faces
     if len(face_patch) != len(faces):
@@ -227,7 +256,8 @@ def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0
         for f, p in zip(faces, face_patch):
             if p >= 0 and f.Surface.TypeId == "Part::GeomBSplineSurface":
                 cells += max(1, len(f.Surface.getUKnots()) - 1) * max(1, len(f.Surface.getVKnots()) - 1)
-        samples = int(max(1, min(3, (250_000 / max(1, cells)) ** 0.5)))
+        finest, budget = (8, 1_000_000) if style == "zebra" else (3, 250_000)   # stripes need fine normals
+        samples = int(max(1, min(finest, (budget / max(1, cells)) ** 0.5)))
     all_tris, all_cols = [], []
     for f, p in zip(faces, face_patch):
         t = _face_triangles(f, samples)
@@ -237,6 +267,6 @@ def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0
         all_cols.append(np.tile(GREEN if p < 0 else patch_colour(int(p)), (len(t), 1)))
     tris = np.concatenate(all_tris) if all_tris else np.zeros((0, 3, 3))
     cols = np.concatenate(all_cols) if all_cols else np.zeros((0, 3))
-    img = rasterise(tris, cols, size=size, view=view, up=up)
+    img = rasterise(tris, cols, size=size, view=view, up=up, style=style)
     atomic_write(path, lambda p: write_png(p, img), ".png", empty_message=f"nothing was written to {path}")
     return path
