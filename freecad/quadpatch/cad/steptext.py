@@ -73,11 +73,28 @@ def _reals(values: np.ndarray) -> List[str]:
 
 
 class _Ids:
-    """Entity numbers handed out in order, and the lines that define them."""
+    """Entity numbers handed out in order, and the lines that define them.
 
-    def __init__(self):
+    Every distinct point is one CARTESIAN_POINT, shared by all that use it: an
+    edge curve's poles are its faces' side poles (bit for bit, see
+    breptext.round_to) and a vertex is a corner pole, so sharing them makes the
+    file about a fifth shorter.  ``point_id`` maps a point's position in the
+    number stream (the index of its x) to its entity.
+    """
+
+    def __init__(self, numbers: np.ndarray, starts: np.ndarray):
+        """numbers: (N,) the BrepText number stream; starts: (P,) int, where every point used begins."""
         self.next = _FIRST_FREE
         self.lines: List[str] = []
+        starts = np.unique(np.asarray(starts, dtype=np.int64))
+        xyz = numbers[starts[:, None] + np.arange(3)] if len(starts) else np.zeros((0, 3))
+        unique, inverse = np.unique(xyz, axis=0, return_inverse=True)
+        reals = _reals(unique.ravel())
+        self.lines.extend(f"#{_FIRST_FREE + k}=CARTESIAN_POINT('',({reals[3 * k]},{reals[3 * k + 1]},"
+                          f"{reals[3 * k + 2]}));\n" for k in range(len(unique)))
+        self.next += len(unique)
+        self._starts = starts
+        self._ids = _FIRST_FREE + np.asarray(inverse).ravel()
 
     def add(self, body: str) -> int:
         i = self.next
@@ -85,13 +102,22 @@ class _Ids:
         self.lines.append(f"#{i}={body};\n")
         return i
 
-    def points(self, reals: List[str], start: int, count: int) -> List[int]:
-        """CARTESIAN_POINTs of ``count`` xyz triples from reals[start:]; returns their ids."""
-        first = self.next
-        self.lines.extend(f"#{first + k}=CARTESIAN_POINT('',({reals[start + 3 * k]},{reals[start + 3 * k + 1]},"
-                          f"{reals[start + 3 * k + 2]}));\n" for k in range(count))
-        self.next += count
-        return list(range(first, first + count))
+    def points(self, start: int, count: int) -> List[int]:
+        """Entity ids of ``count`` consecutive points whose first x is at ``start`` in the stream."""
+        at = np.searchsorted(self._starts, start + 3 * np.arange(count))
+        return self._ids[at].tolist()
+
+
+def _point_starts(bt: BrepText) -> np.ndarray:
+    """(P,) int: where, in the number stream, each point of every record begins."""
+    out = [np.array([i for i, _ in bt.shapes["Ve"]], dtype=np.int64)]
+    for head, start, end, _tail in bt.curves3d + bt.surfaces:
+        kind = head.split()[0]
+        if kind in ("7", "9"):
+            out.append(np.arange(start, end, 3))
+        elif kind == "1":                       # a plane: its origin
+            out.append(np.array([start]))
+    return np.concatenate(out)
 
 
 def _knot_lists(text: str) -> Tuple[List[float], List[int]]:
@@ -135,7 +161,7 @@ def _curve(ids: _Ids, reals, record) -> int:
         raise ValueError(f"a 3D curve kind the STEP writer does not know: {head.strip()!r}")
     degree, count = int(fields[3]), int(fields[4])
     knots, mults = _knot_lists(tail)
-    poles = ids.points(reals, start, count)
+    poles = ids.points(start, count)
     m, k = _mult_text(_flat(knots, mults))
     return ids.add(f"B_SPLINE_CURVE_WITH_KNOTS('',{degree},({','.join(f'#{p}' for p in poles)}),"
                    f".UNSPECIFIED.,.F.,.F.,{m},{k},.UNSPECIFIED.)")
@@ -153,7 +179,7 @@ def _bspline_surface(ids: _Ids, reals, head, start, tail) -> int:
         grid = np.concatenate([grid, grid[:udeg]], axis=0)
     if vper:
         grid = np.concatenate([grid, grid[:, :vdeg]], axis=1)
-    point_ids = ids.points(reals, start, nu * nv)
+    point_ids = ids.points(start, nu * nv)
     rows = ",".join("(" + ",".join(f"#{point_ids[j]}" for j in row) + ")" for row in grid.tolist())
     ufl = _unperiodic(uk, um, udeg) if uper else _flat(uk, um)
     vfl = _unperiodic(vk, vm, vdeg) if vper else _flat(vk, vm)
@@ -165,7 +191,7 @@ def _bspline_surface(ids: _Ids, reals, head, start, tail) -> int:
 
 
 def _plane(ids: _Ids, reals, start) -> int:
-    o = ids.points(reals, start, 1)[0]
+    o = ids.points(start, 1)[0]
     z = ids.add(f"DIRECTION('',({reals[start + 3]},{reals[start + 4]},{reals[start + 5]}))")
     x = ids.add(f"DIRECTION('',({reals[start + 6]},{reals[start + 7]},{reals[start + 8]}))")
     return ids.add(f"PLANE('',#{ids.add(f'AXIS2_PLACEMENT_3D({chr(39) * 2},#{o},#{z},#{x})')})")
@@ -183,7 +209,7 @@ def _surface(ids: _Ids, reals, record) -> int:
 
 def _topology(ids: _Ids, bt: BrepText, reals, curve_ids, surface_ids, root, marker) -> Tuple[List[int], bool]:
     """The shells' entities; returns (top-level item ids, all solids)."""
-    vertex = [ids.add(f"VERTEX_POINT('',#{ids.points(reals, i, 1)[0]})") for i, _ in bt.shapes["Ve"]]
+    vertex = [ids.add(f"VERTEX_POINT('',#{ids.points(i, 1)[0]})") for i, _ in bt.shapes["Ve"]]
     edge = []
     for curve, _first, _last, v0, v1, _pcs, _seams in bt.shapes["Ed"]:
         if curve == marker:
@@ -222,8 +248,9 @@ def step_text(bt: BrepText, root, name: str = "QuadPatch", marker_curve: int = 0
     left out of their loops (0: none).  stamp: the FILE_NAME time stamp
     (default: now, UTC, to the second).
     """
-    reals = _reals(bt.numbers())
-    ids = _Ids()
+    numbers = bt.numbers()
+    reals = _reals(numbers)
+    ids = _Ids(numbers, _point_starts(bt))
     curve_ids = {i + 1: _curve(ids, reals, rec) for i, rec in enumerate(bt.curves3d) if i + 1 != marker_curve}
     surface_ids = {i + 1: _surface(ids, reals, rec) for i, rec in enumerate(bt.surfaces)}
     items, solids = _topology(ids, bt, reals, curve_ids, surface_ids, root, marker_curve)
