@@ -12,6 +12,10 @@ def __getattr__(name):
     if name == "decompose":
         from .core import decompose
         return decompose
+    if name == "batch":
+        # the module freecad/quadpatch/batch.py, callable as its batch() function
+        import importlib
+        return importlib.import_module(".batch", __name__)
     if name == "make_patches":
         from .make import make_patches
         return make_patches

@@ -1,4 +1,4 @@
-"""Command line: ``python3 -m freecad.quadpatch decompose|convert ...``.
+"""Command line: ``python3 -m freecad.quadpatch decompose|convert|batch ...``.
 
 Runs from a plain clone with Debian's python3 (FreeCAD's library is found by
 :mod:`freecad.quadpatch.fcenv`) or inside ``freecadcmd``.  Bad input gives one
@@ -121,6 +121,11 @@ def parser():
     for parameter in CAD_PARAMETERS:        # --degree, --no-triangles
         _add_option(c, parameter)
     _add_core_options(c)
+    # batch: many files into one folder, locally or on a Dask cluster (freecad/quadpatch/batch.py)
+    from .batch import add_arguments as add_batch_arguments
+    b = sub.add_parser("batch", help="convert many meshes (files or folders) into one folder, in parallel")
+    add_batch_arguments(b)
+    _add_core_options(b)
     return p
 
 
@@ -261,6 +266,9 @@ def _run(args):
     try:
         if args.command == "decompose":
             return cmd_decompose(args)
+        if args.command == "batch":
+            from .batch import run_command
+            return run_command(args, _params(args))
         return cmd_convert(args)
     except (MeshError, ImportError) as exc:     # bad input, or FreeCAD missing
         return _fail(exc, EXIT_BAD_INPUT)
@@ -293,6 +301,6 @@ def main(argv=None):
     except SystemExit as exc:           # --help (0), or a bad argument (2, its one line printed)
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     if not args.command:
-        return _fail("no command given: decompose or convert (see --help)", EXIT_BAD_INPUT)
+        return _fail("no command given: decompose, convert or batch (see --help)", EXIT_BAD_INPUT)
     with signals_as_exceptions():
         return _run(args)
