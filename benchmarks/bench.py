@@ -57,6 +57,12 @@ def parse_args(argv):
     ap.add_argument("--only", default=None, metavar="NAME,...", help="run only meshes whose name contains one of these")
     ap.add_argument("--repeat", type=int, default=1,
                     help="time each decomposition N times and keep the best (the big meshes run once)")
+    ap.add_argument("--no-real", dest="real", action="store_false",
+                    help="leave out the real meshes from CGAL's data (benchmarks/realmeshes.py)")
+    ap.add_argument("--strips", action="store_true",
+                    help="add the strips-and-scans table: both methods on doubling strips (benchmarks/strips.py)")
+    ap.add_argument("--batch", action="store_true",
+                    help="add batch throughput on 1 and 2 processes and a 2-worker Dask cluster (benchmarks/batch.py)")
     ap.add_argument("--no-reading", dest="reading", action="store_false",
                     help="leave out the reading tables (fandisk far from the origin, 1M-triangle read times)")
     ap.add_argument("--write-readme", action="store_true",
@@ -80,6 +86,13 @@ def mesh_sources(args):
                 out.append((os.path.splitext(entry)[0], {"kind": "file", "path": os.path.join(folder, entry)}))
     else:
         print(f"bench: no mesh folder at {folder}; running generated meshes only", file=sys.stderr)
+    if args.real:
+        import realmeshes
+        try:
+            for name, path in realmeshes.real_meshes():
+                out.append((name, {"kind": "file", "path": path}))
+        except realmeshes.Unavailable as exc:
+            print(f"bench: no real meshes: {exc}", file=sys.stderr)
     out.append(("torus 68x69", dict(TORUS)))
     # Same torus, vertices and triangles reordered and half the triangles flipped: must give the same row.
     out.append(("torus 68x69 shuffled", dict(TORUS, shuffle=1)))
@@ -379,7 +392,7 @@ def main(argv=None):
         args.method = "both" if len(got_methods) == 2 else (got_methods.pop() if got_methods else "paper")
         print_tables(args, saved["header"] + f" (tables re-printed from {os.path.basename(args.tables_from)})",
                      saved["core"], saved["cad"], saved["freecad_route"], saved.get("interleaved", {}),
-                     saved.get("reading", {}))
+                     saved.get("reading", {}), saved.get("extra", {}))
         return 0
     sources = mesh_sources(args)
     if not sources:
@@ -408,15 +421,23 @@ def main(argv=None):
     cad, route = {}, {}
     if args.cad:
         for name, source in sources:
-            if source["kind"] == "big" or source.get("shuffle") is not None:
-                continue        # big: far beyond FreeCAD's route; shuffled: the same surface again
+            if source.get("shuffle") is not None:
+                continue        # the same surface again
             cad[name] = run_job({"kind": "cad", "name": name, "source": source, "method": methods(args)[-1]},
                                 args.timeout)
             cad[name].setdefault("triangles", triangles_of.get(name))
-            if wants_freecad_route(args, name, triangles_of.get(name)):
+            # big sheets: far beyond FreeCAD's route (hours); their rows give time and peak memory
+            if source["kind"] != "big" and wants_freecad_route(args, name, triangles_of.get(name)):
                 route[name] = run_job({"kind": "freecad", "name": name, "source": source}, args.timeout)
 
     reading = run_job({"kind": "reading", "name": "reading"}, args.timeout) if args.reading else {}
+    extra = {}
+    if args.strips:
+        import strips
+        extra["strips"] = strips.strip_rows(repeat=max(args.repeat, 3))
+    if args.batch:
+        import batch as batch_bench
+        extra["batch"] = batch_bench.batch_throughput_rows(args.meshes)
 
     header = (f"QuadPatch benchmark, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(started))}, "
               f"{os.cpu_count()} cores, Python {sys.version.split()[0]}"
@@ -425,12 +446,24 @@ def main(argv=None):
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"header": header, "core": results, "cad": cad, "freecad_route": route,
-                       "interleaved": interleaved, "reading": reading}, fh, indent=1)
-    print_tables(args, header, results, cad, route, interleaved, reading)
+                       "interleaved": interleaved, "reading": reading, "extra": extra}, fh, indent=1)
+    print_tables(args, header, results, cad, route, interleaved, reading, extra)
     return 0
 
 
-def print_tables(args, header, results, cad, route, interleaved=None, reading=None):
+def extra_tables(extra, repeat):
+    """The tables of the optional benchmark modules that ran (strips, batch)."""
+    out = []
+    if extra.get("strips"):
+        import strips
+        out.append(strips.table(extra["strips"], max(repeat, 3)))
+    if extra.get("batch"):
+        import batch as batch_bench
+        out.append(batch_bench.throughput_table(extra["batch"]))
+    return out
+
+
+def print_tables(args, header, results, cad, route, interleaved=None, reading=None, extra=None):
     from reading import reading_tables
     interleaved = {n: r for n, r in (interleaved or {}).items() if "error" not in r}
     tables = [core_table(results, m) for m in methods(args)]
@@ -442,6 +475,7 @@ def print_tables(args, header, results, cad, route, interleaved=None, reading=No
         if "error" in reading:
             print(f"bench: the reading tables failed: {reading['error']}", file=sys.stderr)
         tables.extend(reading_tables(reading))
+    tables.extend(extra_tables(extra or {}, args.repeat))
     tables.append(targets_table(results, cad, route, interleaved, reading))
     print(header)
     print()
