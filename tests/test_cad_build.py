@@ -65,7 +65,8 @@ def test_face_patch_follows_the_shape_faces():
         else:
             m, n = dec.patches[p].shape
             assert face.Surface.TypeId == "Part::GeomBSplineSurface"
-            assert face.ParameterRange == pytest.approx((0, m, 0, n))
+            # u runs along the side of fewer spans (OpenCASCADE's default mass integration resolves it)
+            assert face.ParameterRange == pytest.approx((0, m, 0, n) if m <= n else (0, n, 0, m))
 
 
 def test_t_junction_faces_share_edges_not_copies():
@@ -220,8 +221,9 @@ def test_the_same_part_is_a_valid_solid_at_any_scale(scale, offset):
     r = res.report
     assert r["valid"] is True and r["closed"] is True and r["solids"] == 1 and r["free_edges"] == 0
     assert r["faces"] == len(ref.patches) + len(ref.leftover_triangles)
-    # far from the origin doubles themselves are only good to ~1e-16 of the coordinates
-    tol = max(1e-9 * _diag(dec), 1e-15 * float(np.abs(dec.vertices).max()))
+    # far from the origin doubles themselves are only good to ~1e-16 of the coordinates, and evaluating a
+    # point of a face (in either parameter order) costs a few more ulps
+    tol = max(1e-9 * _diag(dec), 2e-15 * float(np.abs(dec.vertices).max()))
     assert r["max_vertex_distance"] <= tol and r["max_gap"] <= tol
     assert r["volume_error"] < 0.005
 

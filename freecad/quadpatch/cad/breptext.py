@@ -11,6 +11,19 @@ FreeCAD 0.20, 0.21 and 1.0 ship with.
 
 Shapes are numbered the way the format wants: sub-shapes are written before
 the shapes that use them and referenced as ``N - position + 1``.
+
+A B-spline surface with more spans along u than along v is written with u and v
+exchanged (:meth:`BrepText.bspline_surface`), and so, as they are added, are the
+pcurves on it, the wire of its face (reversed) and the face's orientation in its
+shell: the same face, parametrised the other way, in the BRep text and in
+everything read from these records (the STEP writer).  Why: OpenCASCADE's
+default mass properties (``BRepGProp_Gauss``: FreeCAD's ``Shape.Volume``,
+``Area`` and ``CenterOfMass``) integrate a face by Green's theorem along its
+boundary, with one Gauss rule of at most 61 points (``math::GaussPointsMax``)
+along each edge and one across the face in u (from its first u to the boundary
+point), never split at knots.  Across a face of many u spans that is about one
+point per span, tens of percents off on a long patch; with u the direction of
+fewer spans, the rule across covers few spans.
 """
 from __future__ import annotations
 
@@ -82,6 +95,10 @@ class BrepText:
         self.shapes = {k: [] for k in _KINDS}
         self._arrays: List[np.ndarray] = []
         self._size = 0
+        self.transposed = set()     # surfaces written with u and v exchanged (1-based, as referenced)
+        self._lines = {}            # 2D line index -> (ox, oy, dx, dy)
+        self._poles2d = {}          # 2D B-spline index -> its (2 p,) numbers in the stream
+        self._exchanged2d = set()   # 2D curves whose u and v were exchanged (on an exchanged surface)
 
     def _num(self, a) -> Tuple[int, int]:
         """Queue the numbers of ``a`` (any shape, C order); returns their (start, end) in the stream."""
@@ -114,23 +131,49 @@ class BrepText:
         """A 2D line; ``direction`` must already be a unit vector (OCC normalises it)."""
         (ox, oy), (dx, dy) = origin, direction
         self.curves2d.append((f"1 {float(ox)!r} {float(oy)!r} {float(dx)!r} {float(dy)!r}\n", 0, 0, ""))
+        self._lines[len(self.curves2d)] = (float(ox), float(oy), float(dx), float(dy))
         return len(self.curves2d)
 
     def bspline_curve2d(self, degree: int, poles, knots, mults) -> int:
-        poles = np.asarray(poles, dtype=np.float64)
+        poles = np.array(poles, dtype=np.float64)          # a copy: exchanged in place if need be
         self.curves2d.append((f"7 0 0  {degree} {len(poles)} {len(knots)}  ", *self._num(poles),
                               f"\n {_knots(knots, mults)}\n"))
+        self._poles2d[len(self.curves2d)] = self._arrays[-1]
         return len(self.curves2d)
+
+    def _exchange_curve2d(self, index: int) -> None:
+        """Exchange u and v of a 2D curve (once): it lies on an exchanged surface."""
+        if index in self._exchanged2d:
+            return
+        self._exchanged2d.add(index)
+        if index in self._lines:
+            ox, oy, dx, dy = self._lines[index]
+            self.curves2d[index - 1] = (f"1 {oy!r} {ox!r} {dy!r} {dx!r}\n", 0, 0, "")
+        else:
+            xy = self._poles2d[index].reshape(-1, 2)
+            xy[:] = xy[:, ::-1].copy()
 
     def bspline_surface(self, net) -> int:
         """The net's poles are written as they are: the caller rounds them (netround.round_net for
         patches; rounding k * coarse again to the fine quantum would change last bits and lengthen
-        the numbers)."""
+        the numbers).
+
+        A net of more u spans than v spans is written with u and v exchanged
+        (module docstring); the caller goes on in the net's own (u, v): the
+        pcurves, wire and shell orientation given for it are exchanged here.
+        """
         P = np.asarray(net.poles, dtype=np.float64)
+        uk, um, vk, vm, up, vp = net.uknots, net.umults, net.vknots, net.vmults, net.uperiodic, net.vperiodic
+        exchange = len(uk) > len(vk)
+        if exchange:
+            P = P.transpose(1, 0, 2)
+            uk, um, vk, vm, up, vp = vk, vm, uk, um, vp, up
         self.surfaces.append((
-            f"9 0 0 {int(net.uperiodic)} {int(net.vperiodic)} {net.degree} {net.degree} "
-            f"{P.shape[0]} {P.shape[1]} {len(net.uknots)} {len(net.vknots)}  ", *self._num(P),
-            f"\n{_knots(net.uknots, net.umults)}\n{_knots(net.vknots, net.vmults)}\n"))
+            f"9 0 0 {int(up)} {int(vp)} {net.degree} {net.degree} "
+            f"{P.shape[0]} {P.shape[1]} {len(uk)} {len(vk)}  ", *self._num(P),
+            f"\n{_knots(uk, um)}\n{_knots(vk, vm)}\n"))
+        if exchange:
+            self.transposed.add(len(self.surfaces))
         return len(self.surfaces)
 
     def planes_many(self, origins, normals, xdirs, ydirs) -> int:
@@ -155,15 +198,34 @@ class BrepText:
     def edge(self, curve: int, first: float, last: float, v_first, v_last,
              pcurves: Sequence[Tuple[int, int]] = (), seams: Sequence[Tuple[int, int, int]] = ()):
         """pcurves: (curve2d, surface) pairs; seams: (curve2d used FORWARD, curve2d used REVERSED, surface)."""
+        if self.transposed:
+            for pc, surf in pcurves:
+                if surf in self.transposed:
+                    self._exchange_curve2d(pc)
+            swapped = []
+            for pcf, pcr, surf in seams:
+                if surf in self.transposed:     # its face's wire is reversed: the uses swap pcurves
+                    self._exchange_curve2d(pcf)
+                    self._exchange_curve2d(pcr)
+                    pcf, pcr = pcr, pcf
+                swapped.append((pcf, pcr, surf))
+            seams = swapped
         return self._add("Ed", (curve, first, last, v_first, v_last, tuple(pcurves), tuple(seams)))
 
     def wire(self, edges: Sequence[Tuple[Tuple[str, int], bool]], closed=True):
         return self._add("Wi", (tuple(edges), closed))
 
     def face(self, surface: int, wire):
+        """On an exchanged surface the wire runs the other way round in (u, v): it is reversed."""
+        if surface in self.transposed:
+            edges, closed = self.shapes["Wi"][wire[1]]
+            self.shapes["Wi"][wire[1]] = (tuple((e, not fwd) for e, fwd in reversed(edges)), closed)
         return self._add("Fa", (surface, wire))
 
     def shell(self, faces: Sequence[Tuple[Tuple[str, int], bool]], closed: bool):
+        """A face on an exchanged surface (its normal turned) is used the other way."""
+        if self.transposed:
+            faces = [(f, fwd != (self.shapes["Fa"][f[1]][0] in self.transposed)) for f, fwd in faces]
         return self._add("Sh", (tuple(faces), closed))
 
     def solid(self, shell):

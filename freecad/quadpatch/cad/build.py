@@ -116,10 +116,12 @@ def _vertex_distance(faces, face_patch, dec, asm: Assembly, limit):
         g = np.asarray(dec.patches[p].grid)
         surf = faces[fi].Surface
         m, n = g.shape[0] - 1, g.shape[1] - 1
+        u0, u1, v0, v1 = faces[fi].ParameterRange
+        exchanged = m != n and (u1 - u0, v1 - v0) == (n, m)     # breptext wrote u and v the other way
         for i in range(m + 1):
             for j in range(n + 1):
                 if k % step == 0:
-                    q = surf.value(float(i), float(j))
+                    q = surf.value(float(j), float(i)) if exchanged else surf.value(float(i), float(j))
                     x = dec.vertices[g[i, j]]
                     d = math.sqrt((q.x - x[0]) ** 2 + (q.y - x[1]) ** 2 + (q.z - x[2]) ** 2)
                     worst = max(worst, d)
