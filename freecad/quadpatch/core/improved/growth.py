@@ -14,10 +14,13 @@ both ways, a torus).
 
 Small patches grow on the side whose new row has the best mean Q; big ones
 take their sides in turn, so that growth costs O(cells), not O(cells x
-perimeter).
+perimeter).  A patch grows at both ends, and what grows at its front (a row
+before the first, a column before the first) goes into deques rather than
+lists (add_row's cheap_front), or a long patch would cost O(cells x length).
 """
 from __future__ import annotations
 
+from collections import deque
 from operator import itemgetter
 from typing import List
 
@@ -26,7 +29,7 @@ import numpy as np
 from ..model import Patch
 from ..quality import Candidates
 from ..topology import Topology
-from .state import INF, GrowthState, Growing, edge_index
+from .state import INF, GrowthState, Growing
 
 # Above this many grid rows + columns, sides are taken in turn.
 ROUND_ROBIN_ABOVE = 48
@@ -41,10 +44,17 @@ def _end_edge(tri, c, u, wv):
     c's first triangle if wv is that triangle's apex, else in its second."""
     t = c[2]
     b = 3 * t
-    if wv != tri[b] and wv != tri[b + 1] and wv != tri[b + 2]:
+    x0, x1 = tri[b], tri[b + 1]
+    if wv != x0 and wv != x1 and wv != tri[b + 2]:
         t = c[3]
         b = 3 * t
-    return t, edge_index(tri, t, u, wv)
+        x0, x1 = tri[b], tri[b + 1]
+    # edge_index(tri, t, u, wv), inline
+    if x0 != u and x0 != wv:
+        return t, 1
+    if x1 != u and x1 != wv:
+        return t, 2
+    return t, 0
 
 
 # ------------------------------------------------------------------ one row
@@ -217,15 +227,19 @@ def side_row(state: GrowthState, p: Growing, side, verts, cache):
                 break
     if got is None:
         tks = p.sides[side]
-        if side == TOP:
-            line = g[0]
-        elif side == BOTTOM:
-            line = g[-1]
-        elif side == LEFT:
-            line = list(map(_FIRST, g))
+        if len(tks) == 1:               # best_row's own shortcut, without making the line
+            u = g[-1][0] if side == BOTTOM else (g[0][-1] if side == RIGHT else g[0][0])
+            got = _best_cell(state, tks[0], u, closed)
         else:
-            line = list(map(_LAST, g))
-        got = best_row(state, tks, line, closed)
+            if side == TOP:
+                line = g[0]
+            elif side == BOTTOM:
+                line = g[-1]
+            elif side == LEFT:
+                line = list(map(_FIRST, g))
+            else:
+                line = list(map(_LAST, g))
+            got = best_row(state, tks, line, closed)
         if not got:
             if got is None:
                 cache[side] = BLOCKED
@@ -234,7 +248,8 @@ def side_row(state: GrowthState, p: Growing, side, verts, cache):
     w, chosen, total = got
     core = w[:-1] if closed else w
     if side == TOP or side == BOTTOM:
-        wraps = len(g) >= 3 and w == (g[-1] if side == TOP else g[0])
+        far = g[-1] if side == TOP else g[0]    # a list, or a deque (which never equals a list)
+        wraps = len(g) >= 3 and w[0] == far[0] and w == list(far)
     else:
         col = len(g[0]) - 1 if side == LEFT else 0
         wraps = len(g[0]) >= 3 and w[0] == g[0][col] and w == [row[col] for row in g]
@@ -250,14 +265,36 @@ def lay_row(state: GrowthState, p: Growing, side, w, chosen, wraps, verts):
     for c in chosen:
         used[c[2]] = 1
         used[c[3]] = 1
-    add_row(state, p, side, w, chosen, wraps)
+    add_row(state, p, side, w, chosen, wraps, cheap_front=True)
     if not wraps:
         verts.update(w[:-1] if (p.periodic[1] if side in (TOP, BOTTOM) else p.periodic[0]) else w)
 
 
-def add_row(state: GrowthState, p: Growing, side, w, chosen, wraps):
+def _deque_at(holder, i):
+    """holder[i] as a deque, made one in place on the first insertion at its front."""
+    x = holder[i]
+    if type(x) is not deque:
+        holder[i] = x = deque(x)
+    return x
+
+
+def _pushed_front(row, x):
+    """row (as a deque) with x inserted before its first item."""
+    if type(row) is not deque:
+        row = deque(row)
+    row.appendleft(x)
+    return row
+
+
+def add_row(state: GrowthState, p: Growing, side, w, chosen, wraps, cheap_front=False):
     """p's grid, cells, sides and periodicity with the row added (no used
-    triangles or vertex set touched: the zone listing's children)."""
+    triangles or vertex set touched: the zone listing's children).
+
+    cheap_front: a list that gets an item inserted at its front (the grid,
+    the cells, a grid row, a side) becomes a deque first, so that growth at
+    the front costs O(row), not O(patch) (a long patch would take quadratic
+    time); Growing.hold_in_lists turns them back.  Without it p stays in
+    lists."""
     T = state.tri
     pairs = []
     far = []            # inner (triangle, edge) of the new far side
@@ -286,11 +323,20 @@ def add_row(state: GrowthState, p: Growing, side, w, chosen, wraps):
     last = _end_edge(T, chosen[-1], u1, w[-1])
     g, cells, sides = p.grid, p.cells, p.sides
     if side == TOP:
-        g.insert(0, w)
-        cells.insert(0, pairs)
+        if cheap_front:
+            if type(g) is not deque:
+                p.grid = g = deque(g)
+                p.cells = cells = deque(cells)
+            g.appendleft(w)
+            cells.appendleft(pairs)
+            _deque_at(sides, LEFT).appendleft(first)
+            _deque_at(sides, RIGHT).appendleft(last)
+        else:
+            g.insert(0, w)
+            cells.insert(0, pairs)
+            sides[LEFT].insert(0, first)
+            sides[RIGHT].insert(0, last)
         sides[TOP] = far
-        sides[LEFT].insert(0, first)
-        sides[RIGHT].insert(0, last)
     elif side == BOTTOM:
         g.append(w)
         cells.append(pairs)
@@ -298,13 +344,27 @@ def add_row(state: GrowthState, p: Growing, side, w, chosen, wraps):
         sides[LEFT].append(first)
         sides[RIGHT].append(last)
     elif side == LEFT:
-        for row, x in zip(g, w):
-            row.insert(0, x)
-        for row, pr in zip(cells, pairs):
-            row.insert(0, pr)
+        if cheap_front:
+            # Rows become deques here and are added at the ends only, so
+            # when the end rows are deques, every row is.
+            if type(g[0]) is deque and type(g[-1]) is deque and type(cells[0]) is deque and type(cells[-1]) is deque:
+                for row, x in zip(g, w):
+                    row.appendleft(x)
+                for row, pr in zip(cells, pairs):
+                    row.appendleft(pr)
+            else:
+                p.grid = deque(map(_pushed_front, g, w))
+                p.cells = deque(map(_pushed_front, cells, pairs))
+            _deque_at(sides, TOP).appendleft(first)
+            _deque_at(sides, BOTTOM).appendleft(last)
+        else:
+            for row, x in zip(g, w):
+                row.insert(0, x)
+            for row, pr in zip(cells, pairs):
+                row.insert(0, pr)
+            sides[TOP].insert(0, first)
+            sides[BOTTOM].insert(0, last)
         sides[LEFT] = far
-        sides[TOP].insert(0, first)
-        sides[BOTTOM].insert(0, last)
     else:
         for row, x in zip(g, w):
             row.append(x)
@@ -340,7 +400,11 @@ def seed_patch(state: GrowthState, t0, t1, corners, take=True) -> Growing:
 
 
 def grow_patch(state: GrowthState, p: Growing) -> Growing:
-    """Extend p row by row until no side can take another row."""
+    """Extend p row by row until no side can take another row.
+
+    Rows are added at both ends, so while p grows its lists become deques
+    where they grow at the front (add_row's cheap_front); p is returned in
+    lists again."""
     verts = set().union(*p.grid)
     blocked = [False] * 4
     cache = [None] * 4
@@ -365,6 +429,7 @@ def grow_patch(state: GrowthState, p: Growing) -> Growing:
             if big:
                 break
         if best is None:
+            p.hold_in_lists()
             return p
         _, w, chosen, wraps, side = best
         lay_row(state, p, side, w, chosen, wraps, verts)

@@ -113,9 +113,17 @@ class Growing:
         return list(chain.from_iterable(chain.from_iterable(self.cells)))
 
     def copy(self) -> "Growing":
-        """A copy sharing nothing mutable with this one."""
+        """A copy sharing nothing mutable with this one (of a patch held in lists)."""
         return Growing(list(map(list.copy, self.grid)), list(map(list.copy, self.cells)), self.periodic[:],
                        list(map(list.copy, self.sides)))
+
+    def hold_in_lists(self) -> None:
+        """The grid, the cells and the sides (and each of their rows) in lists
+        again where growth made them deques (growth.add_row's cheap_front):
+        every other stage reads lists."""
+        self.grid = [r if type(r) is list else list(r) for r in self.grid]
+        self.cells = [r if type(r) is list else list(r) for r in self.cells]
+        self.sides = [s if type(s) is list else list(s) for s in self.sides]
 
 
 def edge_index(tri, t, p, q):
