@@ -116,6 +116,9 @@ def parser():
     c.add_argument("--iges", metavar="OUT.igs", help="also write IGES")
     c.add_argument("--json", metavar="REPORT.json", help="write the report as JSON")
     c.add_argument("--png", metavar="PICTURE.png", help="draw the decomposition (each patch its own colour)")
+    c.add_argument("--full-check", action="store_true",
+                   help="have OpenCASCADE read the shape and check it (validity, vertex distances, gaps); without "
+                        "it the STEP is written straight from the shell's records and checked from them")
     c.add_argument("--zebra", metavar="PICTURE.png",
                    help="draw the surfaces in grey with zebra stripes (they run on smoothly across smooth seams)")
     for parameter in CAD_PARAMETERS:        # --degree, --no-triangles
@@ -204,7 +207,7 @@ def cmd_convert(args):
                   [("-o", args.output), ("--iges", args.iges), ("--json", args.json), ("--png", args.png),
                    ("--zebra", args.zebra)])
     report = run_convert(args.mesh, args.output, iges_path=args.iges, json_path=args.json, png_path=args.png,
-                         zebra_path=args.zebra,
+                         zebra_path=args.zebra, full_check=args.full_check,
                          params=_params(args), **{p.name: getattr(args, p.name) for p in CAD_PARAMETERS},
                          progress=_progress, timings=args.timings)
     _print_warnings(report.get("warnings", []))

@@ -78,6 +78,7 @@ class BuildResult:
     face_patch: List[int]
     report: Dict
     face_triangle: List[int] = field(default_factory=list)
+    assembly: Optional[Assembly] = None   # the records the shape was read from (STEP is written from them)
 
 
 def _typed(Part, shape):
@@ -264,9 +265,33 @@ def _measure(report: Dict, shape, asm: Assembly, decomposition, check: bool) -> 
         report["max_vertex_distance"] = None
 
 
+def _measure_records(report: Dict, asm: Assembly) -> None:
+    """The report's entries known without OpenCASCADE reading the shape: counts, closedness, volume.
+
+    ``valid`` here is the structure's: every edge joins at most two faces
+    with opposite senses (no orientation conflict); ``valid_check`` says which
+    check gave it.  Vertex distances and gaps are exact by construction and
+    measured only by the OpenCASCADE check.
+    """
+    report["faces"] = len(asm.face_patch)
+    report["shells"] = len(asm.components)
+    report["solids"] = sum(1 for c in asm.components if c["closed"])
+    report["warnings"] = _nonmanifold_warning(asm, len(asm.components))
+    report["closed"] = bool(asm.components) and all(c["closed"] for c in asm.components)
+    report["volume"] = asm.volume
+    report["occ_volume"] = None
+    mv = asm.mesh_volume
+    report["volume_error"] = abs(asm.volume - mv) / mv if (report["solids"] and mv > 0) else None
+    report["valid"] = asm.inconsistent_segments == 0
+    report["valid_check"] = "structure"
+    report["max_vertex_distance"] = None
+    report["max_gap"] = None
+
+
 def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 progress: Optional[Callable[[str, float], None]] = None,
-                check: bool = True, fit_volume: bool = True, memory_guard: bool = True) -> BuildResult:
+                check: bool = True, fit_volume: bool = True, memory_guard: bool = True,
+                opencascade: bool = True) -> BuildResult:
     """One face per patch (and per leftover triangle), joined on shared edges.
 
     Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
@@ -279,6 +304,10 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     mesh until the solid's volume is within 0.4 % of the mesh's.
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
     which on big meshes cost about as much as the build.
+    ``opencascade=False`` builds the records only (``shape`` None): no
+    OpenCASCADE read, the report's figures from the records
+    (:func:`_measure_records`); STEP is then written from the records
+    (:mod:`steptext`), which is what a conversion needs.
 
     The faces are cubic for every patch size: each grid cell is a Bezier piece
     fixed by its own four edge curves, so nothing has to be lowered for patches
@@ -301,17 +330,23 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     seconds["geometry"] = time.perf_counter() - t0
     tell("geometry", 1.0)
 
+    report = _assembly_report(decomposition, asm, degree, scale)
+    report["seconds"] = seconds
+    if not opencascade:
+        _measure_records(report, asm)
+        return BuildResult(shape=None, face_patch=asm.face_patch, report=report, face_triangle=asm.face_triangle,
+                           assembly=asm)
     t0 = time.perf_counter()
     tell("brep", 0.0)
     shape = shape_from_brep_text(asm.text)
     seconds["brep"] = time.perf_counter() - t0
     tell("brep", 1.0)
 
-    report = _assembly_report(decomposition, asm, degree, scale)
     t0 = time.perf_counter()
     tell("check", 0.0)
     _measure(report, shape, asm, decomposition, check)
+    report["valid_check"] = "opencascade" if check else None
     seconds["check"] = time.perf_counter() - t0
     tell("check", 1.0)
-    report["seconds"] = seconds
-    return BuildResult(shape=shape, face_patch=asm.face_patch, report=report, face_triangle=asm.face_triangle)
+    return BuildResult(shape=shape, face_patch=asm.face_patch, report=report, face_triangle=asm.face_triangle,
+                       assembly=asm)

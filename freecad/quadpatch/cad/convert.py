@@ -19,7 +19,7 @@ import time
 from ..atomic import Outputs, check_outputs
 from ..core import MeshError, Params, decompose
 from ..core.model import without_timings
-from .export import nothing_written, write_iges, write_step
+from .export import nothing_written, write_iges
 
 
 #: Below this bounding-box diagonal (in the file's units) a STEP file no longer
@@ -93,8 +93,12 @@ def _read(mesh_path, tell, seconds):
     return mesh
 
 
-def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds):
-    """(Decomposition, BuildResult) of the mesh file; the seconds of each stage go into ``seconds``."""
+def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade):
+    """(Decomposition, BuildResult) of the mesh file; the seconds of each stage go into ``seconds``.
+
+    opencascade: have OpenCASCADE read the shape and check it (needed for IGES
+    and the pictures, and for --full-check); else the records only.
+    """
     from .build import build_shape
     mesh = _read(mesh_path, tell, seconds)
     with naming_file(mesh_path):
@@ -102,7 +106,7 @@ def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, second
         dec = decompose(mesh.vertices, mesh.triangles, params=params, progress=lambda s, f: tell("decompose " + s, f))
         seconds["decompose"] = time.perf_counter() - t0
         result = build_shape(dec, degree=degree, keep_triangles=keep_triangles, memory_guard=False,
-                             progress=lambda s, f: tell("build " + s, f))
+                             progress=lambda s, f: tell("build " + s, f), opencascade=opencascade)
     for k, v in result.report["seconds"].items():
         seconds["build_" + k] = v
     result.report["warnings"] = list(mesh.warnings) + list(result.report.get("warnings", []))
@@ -119,10 +123,19 @@ def _staged(out, tell, seconds, stage, path, write, suffix, empty_message=None):
     return size
 
 
+def _write_step_records(asm, mesh_path, path):
+    """The STEP file of the assembly's records (cad/steptext.py), named after the mesh."""
+    from .steptext import step_text
+    name = os.path.splitext(os.path.basename(os.fspath(mesh_path)))[0]
+    with open(path, "w", encoding="ascii", newline="\n") as f:
+        f.write(step_text(asm.brep, asm.root, name=name, marker_curve=asm.marker_curve))
+
+
 def _stage_cad_files(out, result, mesh_path, paths, tell, seconds):
     """Stage the STEP, IGES and PNG outputs (those asked for); returns {"step": bytes, "iges": bytes}."""
     shape = result.shape
-    sizes = {"step": _staged(out, tell, seconds, "step", paths["step"], lambda p: write_step(shape, p), ".step",
+    sizes = {"step": _staged(out, tell, seconds, "step", paths["step"],
+                             lambda p: _write_step_records(result.assembly, mesh_path, p), ".step",
                              nothing_written(paths["step"]))}
     if paths["iges"]:
         sizes["iges"] = _staged(out, tell, seconds, "iges", paths["iges"], lambda p: write_iges(shape, p), ".igs",
@@ -177,11 +190,16 @@ def _report(dec, result, mesh_path, paths, sizes, keep_triangles):
 
 
 def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=None,
-                params=None, degree=3, keep_triangles=True, progress=None, timings=False, zebra_path=None) -> dict:
+                params=None, degree=3, keep_triangles=True, progress=None, timings=False, zebra_path=None,
+                full_check=False) -> dict:
     """Convert one mesh file; returns the JSON-safe report (also written to ``json_path``).
 
     png_path: a picture of the patches (each its own colour); zebra_path: the
-    same view in grey with zebra stripes, to judge smoothness.
+    same view in grey with zebra stripes, to judge smoothness.  full_check:
+    have OpenCASCADE read the shape and check it (validity, vertex distances,
+    gaps), as it must for IGES and the pictures anyway; without it the STEP
+    file is written straight from the records and the report's figures come
+    from them.
 
     The JSON file leaves out the seconds per stage unless ``timings`` is true,
     so that the same input gives a byte-identical file; the returned report
@@ -205,7 +223,8 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
         if progress is not None:
             progress(stage, frac)
 
-    dec, result = _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds)
+    opencascade = bool(full_check or iges_path or png_path or zebra_path)
+    dec, result = _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade)
     with Outputs() as out:
         sizes = _stage_cad_files(out, result, mesh_path, paths, tell, seconds)
         report = _report(dec, result, mesh_path, paths, sizes, keep_triangles)

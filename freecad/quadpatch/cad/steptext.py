@@ -18,8 +18,9 @@ first ``degree`` poles repeated after the last, the knot sequence continued
 by one period): STEP has no periodic B-spline surface, and this form needs no
 knot insertion.
 
-Only solids (every component closed) go in an ADVANCED_BREP_SHAPE_REPRESENTATION;
-otherwise every shell goes in one SHELL_BASED_SURFACE_MODEL.
+Closed components are MANIFOLD_SOLID_BREPs, open ones go in one
+SHELL_BASED_SURFACE_MODEL; the representation is the one that may hold them
+(advanced B-rep, manifold surface, or a plain shape representation for both).
 """
 from __future__ import annotations
 
@@ -53,6 +54,9 @@ _PRODUCT = (
     "#17=CARTESIAN_POINT('',(0.,0.,0.));\n#18=DIRECTION('',(0.,0.,1.));\n#19=DIRECTION('',(1.,0.,0.));\n"
     "#20=AXIS2_PLACEMENT_3D('',#17,#18,#19);\n")
 _FIRST_FREE = 21
+#: The representation that may hold the items: solids, open shells, or both (a plain SHAPE_REPRESENTATION).
+_REPRESENTATION = {"solids": "ADVANCED_BREP_SHAPE_REPRESENTATION", "shells": "MANIFOLD_SURFACE_SHAPE_REPRESENTATION",
+                   "mixed": "SHAPE_REPRESENTATION"}
 
 
 def _real(x: float) -> str:
@@ -207,8 +211,8 @@ def _surface(ids: _Ids, reals, record) -> int:
     raise ValueError(f"a surface kind the STEP writer does not know: {head.strip()!r}")
 
 
-def _topology(ids: _Ids, bt: BrepText, reals, curve_ids, surface_ids, root, marker) -> Tuple[List[int], bool]:
-    """The shells' entities; returns (top-level item ids, all solids)."""
+def _topology(ids: _Ids, bt: BrepText, reals, curve_ids, surface_ids, root, marker) -> Tuple[List[int], str]:
+    """The shells' entities; returns (top-level item ids, "solids" | "shells" | "mixed")."""
     vertex = [ids.add(f"VERTEX_POINT('',#{ids.points(i, 1)[0]})") for i, _ in bt.shapes["Ve"]]
     edge = []
     for curve, _first, _last, v0, v1, _pcs, _seams in bt.shapes["Ed"]:
@@ -234,10 +238,11 @@ def _topology(ids: _Ids, bt: BrepText, reals, curve_ids, surface_ids, root, mark
         shells.append(ids.add(f"{'CLOSED_SHELL' if closed else 'OPEN_SHELL'}('',({','.join(f'#{x}' for x in fs)}))"))
     kind, index = root
     tops = [root] if kind != "Co" else list(bt.shapes["Co"][index])
-    if all(k == "So" for k, _ in tops):
-        return [ids.add(f"MANIFOLD_SOLID_BREP('',#{shells[bt.shapes['So'][i][1]]})") for _, i in tops], True
-    every = [shells[bt.shapes["So"][i][1]] if k == "So" else shells[i] for k, i in tops]
-    return [ids.add(f"SHELL_BASED_SURFACE_MODEL('',({','.join(f'#{s}' for s in every)}))")], False
+    items = [ids.add(f"MANIFOLD_SOLID_BREP('',#{shells[bt.shapes['So'][i][1]]})") for k, i in tops if k == "So"]
+    open_shells = [shells[i] for k, i in tops if k != "So"]
+    if open_shells:
+        items.append(ids.add(f"SHELL_BASED_SURFACE_MODEL('',({','.join(f'#{s}' for s in open_shells)}))"))
+    return items, ("solids" if not open_shells else "shells" if len(items) == 1 else "mixed")
 
 
 def step_text(bt: BrepText, root, name: str = "QuadPatch", marker_curve: int = 0,
@@ -253,8 +258,8 @@ def step_text(bt: BrepText, root, name: str = "QuadPatch", marker_curve: int = 0
     ids = _Ids(numbers, _point_starts(bt))
     curve_ids = {i + 1: _curve(ids, reals, rec) for i, rec in enumerate(bt.curves3d) if i + 1 != marker_curve}
     surface_ids = {i + 1: _surface(ids, reals, rec) for i, rec in enumerate(bt.surfaces)}
-    items, solids = _topology(ids, bt, reals, curve_ids, surface_ids, root, marker_curve)
-    representation = "ADVANCED_BREP_SHAPE_REPRESENTATION" if solids else "MANIFOLD_SURFACE_SHAPE_REPRESENTATION"
+    items, content = _topology(ids, bt, reals, curve_ids, surface_ids, root, marker_curve)
+    representation = _REPRESENTATION[content]
     safe = name.replace("'", "")
     stamp = stamp or datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
     return "".join([_HEADER.format(name=safe, stamp=stamp),

@@ -34,9 +34,17 @@ from .splines import bezier_to_bspline_lines, blossom_tables, groups
 
 @dataclass
 class Assembly:
-    """Everything :func:`assemble` decided, ready for OpenCASCADE's reader."""
+    """Everything :func:`assemble` decided, ready for OpenCASCADE's reader (:attr:`text`) or a STEP file.
 
-    text: str
+    brep, root, marker_curve: the BrepText records, the root shape's handle and
+    the curve of degenerated edges (0: none); :attr:`text` (the BRep text) is
+    made from them when first asked for, and :func:`steptext.step_text` makes
+    STEP from the same records without it.
+    """
+
+    brep: BrepText
+    root: tuple
+    marker_curve: int
     face_patch: List[int]
     face_triangle: List[int]          # leftover triangle index per face, -1 for patches
     nets: List[SurfaceNet]
@@ -55,6 +63,14 @@ class Assembly:
     pole_quantum: float = 0.0         # 3D poles were rounded to multiples of this (0: exact)
     coarse_quantum: float = 0.0       # ... and the patch poles no vertex rests on to this (netround)
     nonmanifold_mesh_edges: int = 0   # mesh edges of three or more faces (where the shells are split)
+    _text: Optional[str] = field(default=None, repr=False)
+
+    @property
+    def text(self) -> str:
+        """OpenCASCADE's BRep text of the shape (made once, on first use)."""
+        if self._text is None:
+            self._text = self.brep.text(self.root)
+        return self._text
 
 
 class _UnionFind:
@@ -992,18 +1008,22 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     face_handle = writer.faces(use_edge)
     root, comps, total_volume = _write_components(bt, comp_faces, comp_closed, face_handle, face_fwd,
                                                   face_tri_volume, nets, faces, part)
-    return _assembly(bt.text(root), faces, comp_faces, comps, counts, nets, edges, segs.count,
+    return _assembly((bt, root, 0), faces, comp_faces, comps, counts, nets, edges, segs.count,
                      reoriented=int(np.count_nonzero(face_fwd != tri_guess)), diag=part.diagonal,
                      volume=total_volume, quantum=bt.quantum, coarse=coarse)
 
 
-def _assembly(text, faces: _Faces, comp_faces, comps, counts, nets, edges, n_seg, reoriented, diag, volume,
+def _assembly(records, faces: _Faces, comp_faces, comps, counts, nets, edges, n_seg, reoriented, diag, volume,
               quantum, coarse) -> Assembly:
-    """The Assembly record: faces listed component by component, as the BRep text has them."""
+    """The Assembly record: faces listed component by component, as the BRep text has them.
+
+    records: (BrepText, root handle, marker curve of degenerated edges or 0).
+    """
     n_p = faces.n_patches
     order = [f for fs in comp_faces for f in fs]
+    bt, root, marker = records
     return Assembly(
-        text=text, face_patch=[f if f < n_p else -1 for f in order],
+        brep=bt, root=root, marker_curve=marker, face_patch=[f if f < n_p else -1 for f in order],
         face_triangle=[-1 if f < n_p else int(faces.tri_faces[f - n_p]) for f in order], nets=nets, edges=edges,
         components=comps, segments=n_seg, free_segments=counts["free_segments"],
         free_mesh_edges=counts["free_mesh_edges"], nonmanifold_segments=counts["nonmanifold"],
