@@ -69,7 +69,9 @@ def test_export_into_a_missing_folder_fails_without_leaving_files(tmp_path):
     assert os.listdir(tmp_path) == []
 
 
-def test_png_is_a_real_picture_with_blue_patches_and_green_triangles(tmp_path):
+def test_png_is_a_real_picture_with_coloured_patches_and_grey_triangles(tmp_path):
+    # The scheme of freecad.quadpatch.colours: patches from a saturated palette (no green, FreeCAD's
+    # selection colour), leftover triangles light grey.
     dec = H.sheet()
     res = build_shape(dec)
     path = tmp_path / "pic.png"
@@ -79,10 +81,12 @@ def test_png_is_a_real_picture_with_blue_patches_and_green_triangles(tmp_path):
     ink = np.any(img < 250, axis=2)
     assert 0.15 < ink.mean() < 0.95                      # the object fills a good part of the view
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
-    assert np.count_nonzero(ink & (b > r + 30) & (b >= g)) > 500      # blue patches
-    assert np.count_nonzero(ink & (g > r + 30) & (g > b + 20)) > 100  # green leftover triangles
-    blues = {tuple(c) for c in img[ink & (b > r + 30)].tolist()}
-    assert len(blues) > 20                                # shaded, several patch colours
+    spread = img.max(axis=2) - img.min(axis=2)
+    assert np.count_nonzero(ink & (spread > 60)) > 500                 # coloured patches
+    assert np.count_nonzero(ink & (spread < 12) & (img.min(axis=2) > 100)) > 100   # grey leftover triangles
+    assert np.count_nonzero(ink & (g > r + 40) & (g > b + 40)) == 0     # nothing in selection green
+    shades = {tuple(c) for c in img[ink & (spread > 60)].tolist()}
+    assert len(shades) > 20                               # shaded, several patch colours
     with pytest.raises(ValueError):
         render_png(res.shape, res.face_patch[:-1], str(tmp_path / "bad.png"))
 

@@ -302,6 +302,101 @@ def test_preferences_give_the_defaults(layers, doc):
     assert feature.preference_defaults()["Qmax"] == 90.0
 
 
+def test_a_failed_recompute_is_marked_by_freecad_and_keeps_the_reason(layers, doc):
+    obj = make_patches(add_mesh(doc))
+    console = feature.FreeCAD.Console
+    error_output = {n: console.GetStatus(n, "Err") for n in feature._observers()}
+    obj.MinPolygonQuads = 0
+    doc.recompute()
+    # FreeCAD's own error mark (the tree's overlay), the reason in Status and as FreeCAD's status string.
+    assert not obj.isValid() and "Invalid" in obj.State and "Touched" in obj.State
+    assert "min_polygon_quads" in obj.Status and obj.getStatusString() == obj.Status
+    assert obj.Shape.isNull() and obj.Faces == 0 and list(obj.FacePatch) == [] and list(obj.PatchGrid) == []
+    # Its traceback is not printed (execute printed one line), but error output is back once the recompute is over.
+    assert {n: console.GetStatus(n, "Err") for n in feature._observers()} == error_output
+    obj.MinPolygonQuads = 2
+    doc.recompute()
+    assert obj.isValid() and obj.State == ["Up-to-date"] and obj.Status == "OK" and obj.Faces == 10
+
+
+def test_make_patches_reports_a_failure_itself_and_removes_the_feature(layers, doc):
+    mesh = add_mesh(doc)
+    names = [o.Name for o in doc.Objects]
+    with pytest.raises(feature.QuadPatchError, match="degree"):
+        make_patches(mesh, degree=9)
+    assert [o.Name for o in doc.Objects] == names
+    assert not feature._QUIET and not feature._WAITED, "no object left marked quiet"
+
+
+def cancelling_runner(after_reports=0):
+    """A runner that, like the GUI's, stops at once when the user cancels: here, after some reports."""
+    from freecad.quadpatch import hooks
+
+    def runner(compute, bar):
+        count = []
+
+        def progress(stage, fraction):
+            count.append(stage)
+            if len(count) > after_reports:
+                raise hooks.Cancelled()
+        return compute(progress)
+    return runner
+
+
+def test_a_cancelled_make_patches_leaves_the_document_as_it_was(layers, doc, monkeypatch):
+    from freecad.quadpatch import hooks
+    mesh = add_mesh(doc)
+    doc.recompute()
+    names = [o.Name for o in doc.Objects]
+    monkeypatch.setattr(hooks, "runner", cancelling_runner())
+    with pytest.raises(feature.QuadPatchCancelled):
+        make_patches(mesh)
+    assert [o.Name for o in doc.Objects] == names and mesh.isValid()
+    assert not feature._CANCELLED, "the cancel was taken note of"
+
+
+def test_a_cancelled_plain_recompute_keeps_the_last_result_and_stays_to_be_done(layers, doc, monkeypatch):
+    from freecad.quadpatch import hooks
+    obj = make_patches(add_mesh(doc))
+    shape_faces, results = len(obj.Shape.Faces), (obj.Patches, obj.Faces, obj.Status)
+    obj.KeepTriangles = False
+    monkeypatch.setattr(hooks, "runner", cancelling_runner())
+    doc.recompute()
+    assert (len(obj.Shape.Faces), (obj.Patches, obj.Faces, obj.Status)) == (shape_faces, results)
+    assert not obj.isValid() and "Touched" in obj.State and "cancelled" in obj.getStatusString()
+    monkeypatch.setattr(hooks, "runner", None)
+    doc.recompute()
+    assert obj.isValid() and obj.Faces == 2
+
+
+def test_the_patch_lists_describe_each_patch_and_touching_patches_differ_in_colour(layers, doc):
+    from freecad.quadpatch import colours
+    obj = make_patches(add_mesh(doc))
+    # Stand-in: a 6x4 grid cut into two 5x2 patches sharing a row of vertices, the last column left over.
+    assert list(obj.PatchGrid) == [2, 5, 2, 5]
+    triangle_patch = list(obj.TrianglePatch)
+    assert len(triangle_patch) == 48 and triangle_patch.count(0) == triangle_patch.count(1) == 20
+    assert triangle_patch.count(-1) == 8
+    face_triangle = list(obj.FaceTriangle)
+    assert face_triangle[:2] == [-1, -1] and sorted(face_triangle[2:]) == \
+        sorted(k for k, p in enumerate(triangle_patch) if p < 0)
+    colour = list(obj.PatchColour)
+    assert len(colour) == 2 and colour[0] != colour[1], "the two patches touch"
+    assert colours.face_rgb(obj.FacePatch, colour)[2] == colours.LEFTOVER
+
+
+def test_colour_indices_separate_every_pair_of_touching_patches():
+    from freecad.quadpatch import colours
+    # A 6x6 board of patches, each touching its 8 neighbours (corners too): 4 colours would do.
+    n = 6
+    near = [[a * n + b for a in range(max(0, i - 1), min(n, i + 2)) for b in range(max(0, j - 1), min(n, j + 2))
+             if (a, b) != (i, j)] for i in range(n) for j in range(n)]
+    chosen = colours.colour_indices(near)
+    assert all(chosen[k] != chosen[j] for k in range(n * n) for j in near[k])
+    assert chosen == colours.colour_indices(near), "deterministic"
+    assert len(set(chosen)) > 4, "the palette is used evenly, not just the first colours"
+
+
 # --- the real layers --------------------------------------------------------
 
 def test_real_layers_on_a_folded_mesh(doc):

@@ -7,6 +7,7 @@ FreeCAD exits non-zero or prints a Python traceback.
 """
 import json
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -166,6 +167,12 @@ def read_png(path):
     return np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(height, width, bpp)
 
 
+COMMANDS = ["QuadPatch_Decompose", "QuadPatch_Export", "QuadPatch_Help", "QuadPatch_ImportExact",
+            "QuadPatch_InspectPatch", "QuadPatch_ShowAllPatches"]
+SELECTION_GREEN, PRESELECTION_YELLOW = (0.1, 0.8, 0.1), (0.88, 0.88, 0.2)
+BACKGROUND_BLUE_GREY = (0.59, 0.66, 0.78)      # FreeCAD's default background, its light end
+
+
 def close(colour_a, colour_b, tol):
     return all(abs(x - y) <= tol for x, y in zip(colour_a[:3], colour_b[:3]))
 
@@ -196,7 +203,7 @@ def test_gui_session_linked_into_mod(tmp_path):
     reg = r["registration"]
     assert reg["workbenches"] == ["QuadPatchWorkbench"] and reg["active"] == "QuadPatchWorkbench"
     assert reg["register_again"] is False and reg["modules"] == ["freecad.quadpatch.init_gui"]
-    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export", "QuadPatch_ImportExact"] and reg["toolbar"]
+    assert reg["commands"] == COMMANDS and reg["toolbar"]
 
     d = r["decompose"]
     assert d["command_inactive_without_mesh"] and d["command_active_with_mesh"]
@@ -205,30 +212,71 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert d["new_undo"] == ["Decompose mesh into patches"], "the command must be one transaction"
     assert d["source_hidden"] and d["mesh_unchanged"] and d["children"] == ["Grid"]
     assert d["icon_exists"] and d["icon"].endswith("QuadPatchFeature.svg")
-    # One colour per face: its patch's blue, or green for a leftover triangle.
+    # One colour per face from the one scheme (freecad.quadpatch.colours, the PNG's too): leftover
+    # triangles light grey, patches from the palette, touching patches in different colours.
+    from freecad.quadpatch import colours
     assert d["faces"] == len(d["face_patch"]) == len(d["colours"]) > 0
     assert np.allclose(d["colours"], d["expected_colours"], atol=1e-6)
+    assert np.allclose([c[:3] for c in d["colours"]], colours.face_rgb(d["face_patch"], d["patch_colour"]), atol=1e-6)
     for k, c in zip(d["face_patch"], d["colours"]):
         if k < 0:
-            assert c[1] > c[0] and c[1] > c[2], c          # green
-        else:
-            assert c[2] > c[0] and c[2] > c[1] - 0.05, c   # blue
-    # The one colour scheme (freecad.quadpatch.colours): the PNG's colours in the 3D view.
-    from freecad.quadpatch import colours
-    assert np.allclose([c[:3] for c in d["colours"]], colours.face_rgb(d["face_patch"]), atol=1e-6)
-    assert colours.LEFTOVER_GREEN == (0.30, 0.72, 0.30)
-    patch_colours = {tuple(c) for k, c in zip(d["face_patch"], d["colours"]) if k >= 0}
-    assert len(patch_colours) == len({k for k in d["face_patch"] if k >= 0}), "each patch its own shade"
+            assert max(c[:3]) - min(c[:3]) < 0.05 and min(c[:3]) > 0.6, c        # light grey
+    touching_patches = [(d["face_patch"][a], d["face_patch"][b]) for a, b in d["touching"]]
+    touching_patches = [(a, b) for a, b in touching_patches if a >= 0 and b >= 0 and a != b]
+    assert touching_patches, "the folded mesh's patches touch along the fold"
+    for a, b in touching_patches:
+        assert d["colours"][d["face_patch"].index(a)] != d["colours"][d["face_patch"].index(b)], (a, b)
+    assert colours.LEGEND in d["legend"], "the status bar says what the colours mean"
 
     img = read_png(r["image"]["path"])
     rgb = img[:, :, :3].astype(int)
     background = (rgb > 245).all(axis=2)
     assert background.mean() < 0.95, "the 3D view image is blank"
-    bluish = (rgb[:, :, 2] > rgb[:, :, 0] + 20)
-    assert bluish.sum() > 500, "no patch colour visible in the 3D view"
-    greenish = (rgb[:, :, 1] > rgb[:, :, 0] + 20) & (rgb[:, :, 1] > rgb[:, :, 2] + 20)
-    assert greenish.sum() > 20, "leftover triangles not green in the 3D view"
+    saturated = rgb.max(axis=2) - rgb.min(axis=2) > 60
+    assert saturated.sum() > 500, "no patch colour visible in the 3D view"
+    greenish = (rgb[:, :, 1] > rgb[:, :, 0] + 40) & (rgb[:, :, 1] > rgb[:, :, 2] + 40)
+    assert greenish.sum() < 0.01 * saturated.sum(), "nothing shown in FreeCAD's selection green"
+    grey = (rgb.max(axis=2) - rgb.min(axis=2) < 12) & (rgb.min(axis=2) > 120) & ~background
+    assert grey.sum() > 20, "leftover triangles not light grey in the 3D view"
 
+    assert_undo_task_panel_and_reopen(r, d)
+
+    if FREECADCMD:
+        a = r["app_document"]
+        assert a["view_proxy"] == "ViewProviderQuadPatch" and a["status"] == "OK"
+        assert a["faces"] == len(a["colours"]) == len(a["face_patch"]) > 1, "coloured per face"
+
+    e = r["export"]
+    assert e["active"] and e["ok"] and e["size"] > 1000
+
+    b = r["bad_mesh"]
+    # Dialogs: the bad mesh's, and (ux_session) the export refused for a feature without surfaces.
+    assert [x["step"] for x in r["dialogs"]] == ["export", "bad_mesh", "decompose_new"], r["dialogs"]
+    assert len(b["dialogs"]) == 1 and "no triangles" in b["dialogs"][0]["text"]
+    assert b["objects_unchanged"] and b["empty_visible"]
+    assert "no triangles" in r["report_view"]
+    m = r["mixed"]
+    assert m["sources"] == ["Grid2"] and m["undo"] == ["Decompose mesh into patches"]
+    assert len(m["dialogs"]) == 1 and "Empty: the mesh has no triangles" in m["dialogs"][0]["text"]
+
+    g = r["background"]
+    assert g["value"] == 42 and g["raised"] == "bad on purpose"
+    assert g["ticks_while_working"] >= 1, "the GUI processed no events while the worker ran"
+
+    assert_usability(r)
+
+    p = r["preferences"]
+    assert "error" not in p, p["error"]
+    assert "QuadPatch" in p["groups"]
+    assert p["widgets"] == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
+                                   "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
+    assert p["saved_qmax"] == 70.0 and p["new_feature_qmax"] == 70.0
+    assert_editors_follow_the_declaration(p["editors"])
+    assert p["editors"]["Degree"]["choices"] == ["1", "3"], "Degree is a 1/3 choice, not a number field"
+
+
+def assert_undo_task_panel_and_reopen(r, d):
+    """Undo and redo, the task panel's Apply, Cancel and OK, a saved document reopened (d: the decompose step)."""
     u = r["undo"]
     assert u["changed"]["faces"] == d["patches"] == len(u["changed"]["colours"])
     assert u["undone"]["faces"] == d["faces"] and np.allclose(u["undone"]["colours"], d["colours"])
@@ -247,6 +295,7 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert t["shown"]["PhiFloor"]["value"] == 120.0
     assert t["applied"]["faces"] == d["patches"] and t["applied"]["qmax"] == 60.0
     assert f"{d['patches']} patches" in t["applied"]["text"], "Apply shows the new numbers"
+    assert "max deviation" in t["applied"]["text"] and "coverage" in t["applied"]["text"] and "%" in t["applied"]["text"]
     assert t["applied"]["wraps"], "the numbers wrap in the narrow combo view instead of being cut off"
     assert t["cancelled"] == {"params_restored": True, "faces": d["faces"], "dialog_closed": True}
     assert t["accepted"] == {"degree": 1, "status": "OK", "dialog_closed": True}
@@ -259,36 +308,102 @@ def test_gui_session_linked_into_mod(tmp_path):
     assert all(close(a, b, 1 / 255 + 1e-6) for a, b in zip(o["colours"], d["colours"])), "colours survive a reopen"
     assert o["recomputed"]["faces"] == d["patches"] == len(o["recomputed"]["colours"])
 
-    if FREECADCMD:
-        a = r["app_document"]
-        assert a["view_proxy"] == "ViewProviderQuadPatch" and a["status"] == "OK"
-        assert a["faces"] == len(a["colours"]) == len(a["face_patch"]) > 1, "coloured per face"
 
-    e = r["export"]
-    assert e["active"] and e["ok"] and e["size"] > 1000
+def assert_usability(r):
+    """A failed feature, a second decompose, export, zebra, patch inspection, editors, help (ux_session.py)."""
+    f = r["failure"]["failed"]
+    assert "Invalid" in f["state"] and not f["valid"], "FreeCAD marks a failed feature (its tree overlay)"
+    assert "min_polygon_quads" in f["status"] and f["status_string"] == f["status"] and f["null_shape"]
+    assert f["source_visible"], "a failed feature shows its mesh again"
+    said = [line for line in f["lines"] if "min_polygon_quads" in line]
+    assert len(said) == 1 and "Grid4 patches" in said[0], f["lines"]     # each failure once
+    assert not any("Traceback" in line or "<class" in line or "Exception" in line for line in f["lines"])
+    m = r["failure"]["mended"]
+    assert m["state"] == ["Up-to-date"] and m["status"] == "OK" and not m["source_visible"]
+    assert len(m["lines"]) == 1 and all(w in m["lines"][0] for w in ("patches", "coverage", "faces", "closed",
+                                                                       "valid", " s")), m["lines"]
+    t = r["decompose_twice"]
+    assert t["same_objects"] and t["same_undo"] and t["selected"] == [t["feature"]]
+    assert len(t["lines"]) == 1 and "already has" in t["lines"][0]
+    n = r["decompose_new"]
+    assert len(n["lines"]) == 1 and "patches" in n["lines"][0] and "coverage" in n["lines"][0], n["lines"]
 
-    b = r["bad_mesh"]
-    assert [x["step"] for x in r["dialogs"]] == ["export", "bad_mesh"], "only the bad mesh gives dialogs"
-    assert len(b["dialogs"]) == 1 and "no triangles" in b["dialogs"][0]["text"]
-    assert b["objects_unchanged"] and b["empty_visible"]
-    assert "no triangles" in r["report_view"]
-    m = r["mixed"]
-    assert m["sources"] == ["Grid2"] and m["undo"] == ["Decompose mesh into patches"]
-    assert len(m["dialogs"]) == 1 and "Empty: the mesh has no triangles" in m["dialogs"][0]["text"]
+    e = r["export_ux"]
+    assert e["refused"]["file_dialogs"] == [] and len(e["refused"]["messages"]) == 1, "refused before the dialog"
+    assert "no surfaces" in e["refused"]["messages"][0]
+    assert e["written"]["file_dialogs"] == ["QuadPatchExportDialog"]
+    assert e["written"]["iges"] and not e["written"]["bare"] and not e["written"]["step"], "the filter's extension"
 
-    g = r["background"]
-    assert g["value"] == 42 and g["raised"] == "bad on purpose"
-    assert g["ticks_while_working"] >= 1, "the GUI processed no events while the worker ran"
-    assert g["cancel_outcome"] == "aborted" and g["cancel_steps"] < 20, "Esc stops the worker"
+    z = r["zebra"]
+    assert z["property"] and z["children_on"] == z["children_off"] + 1
+    on = read_png(z["on"])[:, :, :3].astype(int)
+    shape = (on < 245).any(axis=2)
+    grey = (on.max(axis=2) - on.min(axis=2) < 10) & shape
+    assert grey.sum() > 0.95 * shape.sum(), "zebra: neutral grey"
+    assert (grey & (on.max(axis=2) < 80)).sum() > 200 and (grey & (on.min(axis=2) > 150)).sum() > 200, "stripes"
+    off = read_png(z["off"])[:, :, :3].astype(int)
+    assert (off.max(axis=2) - off.min(axis=2) > 60).sum() > 500, "patch colours back without zebra"
 
-    p = r["preferences"]
-    assert "error" not in p, p["error"]
-    assert "QuadPatch" in p["groups"]
-    assert p["widgets"] == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
-                                   "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
-    assert p["saved_qmax"] == 70.0 and p["new_feature_qmax"] == 70.0
-    assert_editors_follow_the_declaration(p["editors"])
-    assert p["editors"]["Degree"]["choices"] == ["1", "3"], "Degree is a 1/3 choice, not a number field"
+    i = r["inspect"]
+    rows, columns = i["grid"]
+    assert f"patch 0, {rows} x {columns} quads ({rows * columns} quads)" in i["patch_text"]
+    assert f"covers {2 * rows * columns} mesh triangles" in i["patch_text"]
+    assert "leftover triangle #" in i["leftover_text"] and i["cleared"] == "", "the field follows the selection"
+    assert i["command_active"] and i["inspected"]["opaque"] == [i["patch_face"]] and i["inspected"]["faded"] >= 1
+    assert i["inspected"]["in_scene"] and i["inspected"]["grid_lines"] == rows + 1 + columns + 1
+    assert i["after_show_all"] == {"faded": 0, "overlay": False}
+
+    ed = r["editors"]
+    assert ed["labels"]["Qmax"] == "Largest quad quality Q (Qmax)" and "(\u03c6min)" in ed["labels"]["PhiMin"]
+    for prop, words in ed["labels"].items():        # words, not property names such as MinPolygonQuads
+        assert not re.search(r"[a-z][A-Z]|[A-Z][a-z]+[A-Z]", words.split(" (")[0]), words
+    assert ed["groups"] == ["Pairing triangles into quads", "Patches", "Improved method only", "CAD surfaces"]
+    assert ed["suffixes"]["Qmax"] == "\u00b0" and ed["suffixes"]["MinPatchQuads"] == " quads"
+    for tip in ed["tooltips"].values():
+        assert "Bénière, G. Subsol, W. Puech, G. Gesquière, F. Le Breton" in tip and "SciTePress, 2010" in tip
+        assert "quadrangulated patches" in tip
+    improved_only = {"LeftoverPrice", "PhiFloor"}
+    assert {k for k, on in ed["enabled_paper"].items() if not on} == improved_only
+    assert all(ed["enabled_improved"].values())
+    assert "max deviation" in ed["results"] and "%" in ed["results"]
+
+    h = r["help"]
+    assert h["exists"] and h["target"].endswith(os.path.join("docs", "reference.md"))
+    assert "QuadPatch help" in h["menu"] and "Inspect patch..." in h["menu"]
+    from freecad.quadpatch.colours import LEFTOVER, PALETTE
+    for c in PALETTE + (LEFTOVER,):
+        assert not close(c, SELECTION_GREEN, 0.25) and not close(c, PRESELECTION_YELLOW, 0.25), c
+        assert not close(c, BACKGROUND_BLUE_GREY, 0.15), c
+    assert min(max(abs(x - y) for x, y in zip(a, b)) for k, a in enumerate(PALETTE) for b in PALETTE[k + 1:]) > 0.2
+
+
+@needs_gui
+def test_gui_cancel_stops_at_once_and_leaves_the_document_as_it_was(tmp_path):
+    """Esc (a real key event) and the Cancel button while the work is in one long step without reports."""
+    r = run_gui(tmp_path, "linked", "cancel")
+    for step in ("cancel_escape", "cancel_button"):
+        c = r[step]
+        assert c["pressed"] and not c["work_finished_before_return"], "the command waited for the work"
+        assert c["same_document"], (c["before"], c["after"])      # objects, undo names, visibility, state
+        assert c["report_lines"] == [c["report_lines"][0]] and "cancelled" in c["report_lines"][0]
+        assert not any("Exception" in line or "abort" in line for line in c["report_lines"])
+        assert c["bar_samples"] >= 1 and c["first_bar_after"] is not None, "the bar shows while the work runs"
+        assert c["freecad_bar_widths"] in ([], [0]), "FreeCAD's own empty bar stays out of sight"
+    a = r["cancel_apply"]
+    assert a["pressed"] and not a["work_finished_before_return"]
+    assert a["params_restored"] and a["faces"] == a["faces_before"] and a["status"] == "OK" and a["panel_open"]
+    assert all(a["same_while_open"][k] for k in ("objects", "visible", "touched", "invalid"))
+    assert a["same_document"], (a["before"], a["after"])
+    assert a["editor_qmax"] == 60.0 and "cancelled" in a["panel_text"]
+    assert len(a["report_lines"]) == 1 and "cancelled" in a["report_lines"][0]
+    p = r["cancel_recompute"]
+    assert p["pressed"] and not p["work_finished_before_return"] and p["faces_unchanged"]
+    assert p["touched_after"] and p["invalid_after"], "a cancelled recompute stays to be done, marked by FreeCAD"
+    assert p["rebuilt_status"] == "OK" and p["qmax"] == 50.0
+    said = [line for line in p["report_lines"] if "Grid patches" in line]
+    assert "cancelled" in said[0] and len(said) == 2, said    # the cancel, then the rebuild's summary
+    bars = r["cancel_fill"]["values"]
+    assert max(bars) > min(bars), "the bar fills within a stage"
 
 
 @needs_gui
@@ -300,7 +415,7 @@ def test_gui_registers_once_as_a_namespace_package(tmp_path, how):
     assert reg["register_again"] is False and reg["modules"] == ["freecad.quadpatch.init_gui"]
     if how == "namespace":
         assert os.path.realpath(reg["init_gui_file"]).startswith(REPO)
-    assert reg["commands"] == ["QuadPatch_Decompose", "QuadPatch_Export", "QuadPatch_ImportExact"] and reg["toolbar"]
+    assert reg["commands"] == COMMANDS and reg["toolbar"]
 
 
 @needs_cmd

@@ -14,8 +14,17 @@ provider of a new feature.
 
 The parameter properties, their defaults, the macro keywords and the
 preferences keys all come from :mod:`freecad.quadpatch.core.parameters`.
+
+What a recompute says: a success one summary line (patches, coverage,
+faces, closed, valid, seconds); a failure one line with the reason, kept in
+Status, and an exception out of ``execute`` so that FreeCAD marks the feature
+failed (its error overlay in the tree) -- without FreeCAD's traceback of it,
+which would say the same again.  A cancel keeps the last result; callers
+that wait for it (make_patches, the task panel) put the document back, else
+FreeCAD marks the feature to be recomputed.
 """
 import math
+import time
 
 from . import hooks
 from .fcenv import load_freecad
@@ -41,7 +50,7 @@ PARAMETERS = tuple((p.prop, p.property_type, p.property_group, QT_TRANSLATE_NOOP
                     p.to_property(p.default)) for p in DECLARED)
 PARAMETER_NAMES = tuple(p.prop for p in DECLARED)
 ANGLE_NAMES = tuple(p.prop for p in DECLARED if p.kind == "angle")   # degrees here, radians in the core
-__all__ = ["DEGREES", "METHODS", "PREFERENCES", "MeshError", "Params", "QuadPatchError", "QuadPatchFeature", "build",
+__all__ = ["DEGREES", "METHODS", "PREFERENCES", "MeshError", "Params", "QuadPatchCancelled", "QuadPatchError", "QuadPatchFeature", "build",
            "is_quadpatch", "parameters", "preference_defaults", "set_parameters", "set_runner"]
 
 RESULTS = (
@@ -62,16 +71,33 @@ RESULTS = (
      QT_TRANSLATE_NOOP("App::Property", "'OK', or why the last recompute produced no shape.")),
 )
 RESULT_NAMES = tuple(r[0] for r in RESULTS)
+#: Hidden per-face and per-patch lists, for the colours and the patch inspector.
+EXTRA_RESULTS = (
+    ("FacePatch", QT_TRANSLATE_NOOP("App::Property", "Per face of Shape: its patch index, "
+                                    "or -1 for a leftover triangle.")),
+    ("PatchGrid", QT_TRANSLATE_NOOP("App::Property", "Per patch: its quad rows and columns, one after the other.")),
+    ("TrianglePatch", QT_TRANSLATE_NOOP("App::Property", "Per mesh triangle: the patch covering it, or -1.")),
+    ("FaceTriangle", QT_TRANSLATE_NOOP("App::Property", "Per face of Shape: the mesh triangle of a leftover "
+                                       "triangle's face, or -1 for a patch.")),
+    ("PatchColour", QT_TRANSLATE_NOOP("App::Property", "Per patch: its colour in the palette "
+                                      "(touching patches differ).")),
+)
 
 
-# What a recompute reports in Status instead of raising: bad input (MeshError
-# is a ValueError), a parameter the CAD layer refuses (ValueError) and the user
-# pressing Esc on the progress bar (FreeCADAbort).
-_USER_ERRORS = (ValueError,) + ((FreeCAD.Base.FreeCADAbort,) if hasattr(FreeCAD.Base, "FreeCADAbort") else ())
+# What a recompute reports in Status, without a traceback: bad input (MeshError
+# is a ValueError) and a parameter the CAD layer refuses (ValueError).  The
+# user cancelling (the GUI's Cancelled, or Esc on FreeCAD's own progress bar:
+# FreeCADAbort) keeps the last result.
+_USER_ERRORS = (ValueError,)
+_CANCELS = (hooks.Cancelled,) + ((FreeCAD.Base.FreeCADAbort,) if hasattr(FreeCAD.Base, "FreeCADAbort") else ())
 
 
 class QuadPatchError(MeshError):
     """make_patches could not build the feature; the message says why in one sentence."""
+
+
+class QuadPatchCancelled(QuadPatchError):
+    """The user cancelled make_patches' work: the document is as it was."""
 
 
 def preference_defaults():
@@ -184,27 +210,27 @@ class QuadPatchFeature:
         for name, ptype, tip in RESULTS:
             if name not in present:
                 obj.addProperty(ptype, name, "Result", tip, _READ_ONLY | _OUTPUT)
-        if "FacePatch" not in present:
-            obj.addProperty("App::PropertyIntegerList", "FacePatch", "Result",
-                            QT_TRANSLATE_NOOP("App::Property", "Per face of Shape: its patch index, "
-                                              "or -1 for a leftover triangle."),
-                            _READ_ONLY | _HIDDEN | _OUTPUT)
+        for name, tip in EXTRA_RESULTS:
+            if name not in present:
+                obj.addProperty("App::PropertyIntegerList", name, "Result", tip, _READ_ONLY | _HIDDEN | _OUTPUT)
 
     def execute(self, obj):
+        restore_error_output()          # in case a recompute ended without telling us
+        started = time.monotonic()
         try:
-            shape, results, face_patch = build(obj)
+            shape, results, extra = build(obj)
+        except _CANCELS:
+            _cancelled(obj)
+            return
         except _USER_ERRORS as err:
-            # An expected failure (bad mesh or parameter): no traceback, an
-            # empty shape and the reason in Status and in the report view.
-            message = str(err) if isinstance(err, ValueError) else "cancelled by the user"
-            _store(obj, Part.Shape(), {**dict.fromkeys(RESULT_NAMES, 0), "Closed": False, "Valid": False,
-                                       "Coverage": 0.0, "MaxGap": 0.0, "MaxDeviation": 0.0, "Status": message}, [])
-            FreeCAD.Console.PrintError(f"QuadPatch {obj.Label}: {message}\n")
+            _fail(obj, str(err))
             return
         # The feature sits where its mesh is: while recomputing, FreeCAD gives
         # the stored shape the feature's own Placement.
         obj.Placement = shape.Placement
-        _store(obj, shape, results, face_patch)
+        _store(obj, shape, results, extra)
+        FreeCAD.Console.PrintMessage(f"QuadPatch {obj.Label}: {summary(obj)}, "
+                                     f"{time.monotonic() - started:.1f} s\n")
 
     def onDocumentRestored(self, obj):
         self.ensure_properties(obj)
@@ -223,14 +249,147 @@ class QuadPatchFeature:
     __setstate__ = loads
 
 
-def _store(obj, shape, results, face_patch):
+def _store(obj, shape, results, extra):
+    """Write the results; ``extra`` holds the per-face and per-patch lists (EXTRA_RESULTS)."""
     for name in RESULT_NAMES:
         setattr(obj, name, results[name])
+    for name in ("PatchGrid", "TrianglePatch", "FaceTriangle", "PatchColour"):
+        setattr(obj, name, [int(i) for i in extra.get(name, ())])
     # FacePatch after Shape: the view provider colours the faces when FacePatch
     # changes, by then the view shows the new shape's faces (colours set
     # earlier would be dropped for not matching the old face count).
     obj.Shape = shape
-    obj.FacePatch = [int(i) for i in face_patch]
+    obj.FacePatch = [int(i) for i in extra.get("FacePatch", ())]
+
+
+def summary(obj):
+    """The results in one line, as the report view and the task panel show them."""
+    def yes(flag):
+        return "yes" if flag else "no"
+    return (f"{obj.Patches} patches, {obj.Quads} quads, coverage {obj.Coverage:.2f} %, "
+            f"{obj.LeftoverTriangles} triangles left over, {obj.Faces} faces, closed: {yes(obj.Closed)}, "
+            f"valid: {yes(obj.Valid)}, max gap {obj.MaxGap:.3g} mm, max deviation {obj.MaxDeviation:.3g} mm")
+
+
+class FeatureFailed(RuntimeError):
+    """Raised out of execute so that FreeCAD marks the feature as failed (its error overlay in the tree)."""
+
+
+_FAILED = {**dict.fromkeys(RESULT_NAMES, 0), "Closed": False, "Valid": False, "Coverage": 0.0, "MaxGap": 0.0,
+           "MaxDeviation": 0.0}
+
+
+def _fail(obj, message):
+    """An expected failure: empty shape, the reason in Status, one report line, FreeCAD's error mark."""
+    _store(obj, Part.Shape(), {**_FAILED, "Status": message}, {})
+    if _key(obj) in _QUIET:          # the caller (make_patches) reports it, once, and removes the feature
+        return
+    _raise_failed(obj, message, FreeCAD.Console.PrintError)
+
+
+#: FreeCAD 1.0 and later print "Label: reason" for a failed recompute themselves.
+_FREECAD_NAMES_FAILURES = int(FreeCAD.Version()[0]) >= 1
+
+
+def _raise_failed(obj, message, say):
+    """One report line (FreeCAD's own from 1.0 on), then FreeCAD's failure mark on obj, without a traceback."""
+    if not _FREECAD_NAMES_FAILURES:
+        say(f"QuadPatch {obj.Label}: {message}\n")
+    # FreeCAD reports an exception leaving execute with its traceback, which
+    # would say the same again: error output pauses until this recompute is
+    # over (restore_error_output, from the document observer).
+    _mute_error_output()
+    raise FeatureFailed(message)
+
+
+#: (document, object) names: failures that make_patches reports itself,
+#: cancels a caller waits for (make_patches, the task panel's Apply), and
+#: recomputes the user cancelled that no caller has taken note of yet.
+_QUIET, _WAITED, _CANCELLED = set(), set(), set()
+
+
+def _key(obj):
+    return (obj.Document.Name, obj.Name)
+
+
+class quiet_failures:
+    """Context: obj's cancels (and with ``failures``, its failures) are reported by the caller, not by execute.
+
+    The caller asks :func:`take_cancelled` afterwards and puts the document
+    back as it was.
+    """
+
+    def __init__(self, obj, failures=True):
+        self.key, self.failures = _key(obj), failures
+
+    def __enter__(self):
+        _WAITED.add(self.key)
+        if self.failures:
+            _QUIET.add(self.key)
+        return self
+
+    def __exit__(self, *exc):
+        _WAITED.discard(self.key)
+        _QUIET.discard(self.key)
+        restore_error_output()
+        return False
+
+
+def _cancelled(obj):
+    """The user cancelled: shape and results stay those of the last finished build.
+
+    A caller waiting for it (make_patches, Apply) puts the document back;
+    else FreeCAD marks the feature failed, so that it stays to be recomputed.
+    """
+    if _key(obj) in _WAITED:
+        _CANCELLED.add(_key(obj))
+        return
+    _raise_failed(obj, "cancelled by the user; it still shows its last result, recompute to rebuild",
+                  FreeCAD.Console.PrintWarning)
+
+
+def take_cancelled(obj):
+    """Whether obj's last recompute was cancelled (and forget it)."""
+    key = _key(obj)
+    was = key in _CANCELLED
+    _CANCELLED.discard(key)
+    return was
+
+
+_MUTED = {}      # console observer -> its error output's status before _mute_error_output
+
+
+def _observers():
+    console = FreeCAD.Console
+    names = console.GetObservers() if hasattr(console, "GetObservers") else \
+        ("Console", "ReportOutput", "StatusBar", "ConsoleLog", "MessageBox", "NotificationArea")
+    return [n for n in names if console.GetStatus(n, "Err") is not None]
+
+
+def _mute_error_output():
+    if _MUTED:
+        return
+    for name in _observers():
+        _MUTED[name] = bool(FreeCAD.Console.GetStatus(name, "Err"))
+        FreeCAD.Console.SetStatus(name, "Err", False)
+
+
+def restore_error_output(*_ignored):
+    """Error output as it was before a failed execute paused it (idempotent)."""
+    while _MUTED:
+        name, status = _MUTED.popitem()
+        FreeCAD.Console.SetStatus(name, "Err", status)
+
+
+class _RecomputeObserver:
+    """Ends the error-output pause of a failed execute once its recompute is over."""
+
+    slotRecomputedDocument = staticmethod(restore_error_output)
+    slotRecomputedObject = staticmethod(restore_error_output)
+
+
+_OBSERVER = _RecomputeObserver()
+FreeCAD.addDocumentObserver(_OBSERVER)
 
 
 class StageProgress:
@@ -243,8 +402,9 @@ class StageProgress:
 
     STEPS = 100
 
-    def __init__(self, label):
+    def __init__(self, label, size=0):
         self.label = label
+        self.size = size              # mesh triangles: how big the work is, for an estimate
         self.stage, self.done, self.bar = None, 0, None
 
     def show(self, stage, fraction):
@@ -275,9 +435,9 @@ def set_runner(runner=None):
     hooks.runner = runner
 
 
-def _run(compute, label):
+def _run(compute, label, size=0):
     """compute(progress) with a progress bar, through the GUI's runner if it set one (see hooks)."""
-    bar = StageProgress(label)
+    bar = StageProgress(label, size)
     try:
         return (hooks.runner or _on_this_thread)(compute, bar)
     finally:
@@ -285,7 +445,7 @@ def _run(compute, label):
 
 
 def build(obj):
-    """Run the core and CAD layers on the linked mesh: (shape, result values, face_patch).
+    """Run the core and CAD layers on the linked mesh: (shape, result values, EXTRA_RESULTS lists).
 
     Raises MeshError (one sentence) for anything the user can fix.
     """
@@ -302,9 +462,39 @@ def build(obj):
         dec = decompose(vertices, triangles, params=params, progress=progress)
         return dec, build_shape(dec, **cad, progress=progress, memory_guard=False)
 
-    dec, res = _run(compute, obj.Label)
+    dec, res = _run(compute, obj.Label, len(triangles))
     res.shape.Placement = source.Placement    # built in the mesh's own coordinates
-    return res.shape, _results(dec, res.report), res.face_patch
+    extra = _extra_results(dec, res.face_patch, getattr(res, "face_triangle", ()))
+    return res.shape, _results(dec, res.report), extra
+
+
+def _extra_results(dec, face_patch, face_triangle):
+    """The EXTRA_RESULTS lists of a decomposition and its shape's face_patch and face_triangle (len(faces),)."""
+    import numpy as np
+    from .colours import colour_indices
+    grid = [int(n) for p in dec.patches for n in p.shape]
+    triangle_patch = np.full(len(dec.triangles), -1, dtype=np.int64)
+    for k, p in enumerate(dec.patches):
+        triangle_patch[p.triangles] = k
+    return {"FacePatch": face_patch, "PatchGrid": grid, "TrianglePatch": triangle_patch.tolist(),
+            "FaceTriangle": list(face_triangle),
+            "PatchColour": colour_indices(patch_neighbours(dec.patches))}
+
+
+def patch_neighbours(patches):
+    """Per patch, the sorted indices of the patches sharing a grid border vertex with it."""
+    import numpy as np
+    owners = {}
+    for k, p in enumerate(patches):
+        g = p.grid
+        border = np.unique(np.concatenate([g[0], g[-1], g[:, 0], g[:, -1]]))
+        for v in border.tolist():
+            owners.setdefault(v, set()).add(k)
+    near = [set() for _ in patches]
+    for ks in owners.values():
+        for k in ks:
+            near[k] |= ks
+    return [sorted(n - {k}) for k, n in enumerate(near)]
 
 
 def _checked_source(source):

@@ -28,7 +28,7 @@ class QuadPatchWorkbench(FreeCADGui.Workbench):
         from .gui import commands
         commands.register()
         self.appendToolbar(QT_TRANSLATE_NOOP("Workbench", "QuadPatch"), commands.COMMANDS)
-        self.appendMenu(QT_TRANSLATE_NOOP("Workbench", "&QuadPatch"), commands.COMMANDS)
+        self.appendMenu(QT_TRANSLATE_NOOP("Workbench", "&QuadPatch"), commands.COMMANDS + ["Separator"] + commands.HELP)
 
     def Activated(self):
         pass

@@ -5,7 +5,8 @@ Why its own module: as in FreeCAD's Draft (draftmake/make_*.py), the proxy
 a new feature -- its view provider, hiding the mesh, the background runner --
 is attached here and only ``if FreeCAD.GuiUp``.
 """
-from .feature import FreeCAD, QuadPatchError, QuadPatchFeature, preference_defaults, set_parameters
+from .feature import (FreeCAD, QuadPatchCancelled, QuadPatchError, QuadPatchFeature, preference_defaults,
+                      quiet_failures, set_parameters, take_cancelled)
 
 
 def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):
@@ -17,8 +18,10 @@ def make_patches(mesh_obj, name="QuadPatch", recompute=True, **params):
     freecad.quadpatch.core.parameters) or use the property names (Qmax,
     PhiMin and PhiFloor in degrees); missing ones come from the preferences.
     The mesh is hidden in the GUI, never modified.  With recompute=True a
-    mesh that cannot be processed raises QuadPatchError (a MeshError) and
-    leaves the document as it was.
+    mesh that cannot be processed raises QuadPatchError (a MeshError), and
+    the user cancelling the work raises QuadPatchCancelled; both leave the
+    document as it was.  The caller reports those (nothing is printed for
+    them); a success prints its one-line summary.
     """
     if mesh_obj is None or not hasattr(mesh_obj, "isDerivedFrom") or not mesh_obj.isDerivedFrom("Mesh::Feature"):
         raise QuadPatchError(f"make_patches needs a Mesh object, got {mesh_obj!r}")
@@ -52,9 +55,12 @@ def _attach_gui(obj, mesh_obj):
 
 
 def _recompute(doc, obj, mesh_obj):
-    """Build obj now; QuadPatchError (one sentence) if it could not be built."""
-    doc.recompute([obj])       # obj.recompute() would leave it touched: built twice
+    """Build obj now; QuadPatchError (one sentence) if it could not be built, QuadPatchCancelled if cancelled."""
+    with quiet_failures(obj):
+        doc.recompute([obj])       # obj.recompute() would leave it touched: built twice
+    if take_cancelled(obj):
+        raise QuadPatchCancelled(f"{mesh_obj.Label}: cancelled")
+    if obj.Status not in ("OK", ""):   # an expected failure: execute left the reason in Status
+        raise QuadPatchError(f"{mesh_obj.Label}: {obj.Status}")
     if not obj.isValid():      # an unexpected exception, already reported by FreeCAD
         raise QuadPatchError(f"{mesh_obj.Label}: {obj.getStatusString()}")
-    if obj.Status != "OK":
-        raise QuadPatchError(f"{mesh_obj.Label}: {obj.Status}")

@@ -4,6 +4,7 @@
 # pass/fail itself; anything unexpected is recorded as "error".
 #   QUADPATCH_GUI_MODE=full          the whole session (default)
 #   QUADPATCH_GUI_MODE=registration  only: is the workbench there once, does it work
+#   QUADPATCH_GUI_MODE=cancel        only: Esc and the Cancel button during long work
 import json
 import os
 import sys
@@ -31,6 +32,17 @@ def faces_and_colours(obj):
     vobj = obj.ViewObject
     return {"faces": len(obj.Shape.Faces), "face_patch": list(obj.FacePatch),
             "colours": [list(c) for c in colours.shown_colours(vobj)], "status": obj.Status}
+
+
+def touching_faces(shape):
+    """Pairs (i, j), i < j, of face indices (from 0) that share an edge."""
+    import Part
+    faces = shape.Faces
+    pairs = set()
+    for edge in shape.Edges:
+        near = [k for k, f in enumerate(faces) for a in shape.ancestorsOfType(edge, Part.Face) if a.isSame(f)]
+        pairs |= {(a, b) for a in near for b in near if a < b}
+    return sorted(pairs)
 
 
 DIALOGS = []   # every message box shown during the session, in order
@@ -79,9 +91,10 @@ def make_grid_mesh(doc, name):
     return obj
 
 
-def full_session():
+def decompose_step():
+    """A new document, a mesh, the Decompose command: (doc, mesh, feature)."""
     from freecad.quadpatch import feature
-    from freecad.quadpatch.gui import colours, commands
+    from freecad.quadpatch.gui import colours
     doc = FreeCAD.newDocument("QuadPatchGui")
     mesh = make_grid_mesh(doc, "Grid")
     doc.recompute()
@@ -94,13 +107,15 @@ def full_session():
     undo_before = list(doc.UndoNames)
     FreeCADGui.runCommand("QuadPatch_Decompose")
     FreeCADGui.updateGui()
+    status_after = FreeCADGui.getMainWindow().statusBar().currentMessage()
     feats = [o for o in doc.Objects if feature.is_quadpatch(o)]
     obj = feats[0]
     note("decompose", features=len(feats), command_inactive_without_mesh=not inactive,
          command_active_with_mesh=active, new_undo=list(doc.UndoNames)[:len(doc.UndoNames) - len(undo_before)],
          patches=obj.Patches, leftover=obj.LeftoverTriangles, source_hidden=not mesh.ViewObject.Visibility,
          mesh_unchanged=[tuple(p) for p in mesh.Mesh.Topology[0]] == points_before,
-         expected_colours=[list(c) for c in colours.face_colours(obj.FacePatch)],
+         expected_colours=[list(c) for c in colours.face_colours(obj.FacePatch, list(obj.PatchColour))],
+         patch_colour=list(obj.PatchColour), touching=touching_faces(obj.Shape), legend=status_after,
          icon=obj.ViewObject.Proxy.getIcon(), icon_exists=os.path.isfile(obj.ViewObject.Proxy.getIcon()),
          children=[c.Name for c in obj.ViewObject.Proxy.claimChildren()],
          **faces_and_colours(obj))
@@ -112,28 +127,11 @@ def full_session():
     png = os.path.join(OUT, "view.png")
     view.saveImage(png, 400, 300, "White")
     note("image", path=png)
+    return doc, mesh, obj
 
-    # A parameter change is one undoable step; undo restores shape and colours.
-    doc.openTransaction("Keep no triangles")
-    obj.KeepTriangles = False
-    doc.recompute()
-    doc.commitTransaction()
-    changed = faces_and_colours(obj)
-    doc.undo()
-    FreeCADGui.updateGui()
-    undone = faces_and_colours(obj)
-    doc.undo()                     # the command itself
-    FreeCADGui.updateGui()
-    after_undo_all = [o.Name for o in doc.Objects]
-    mesh_visible_after_undo = mesh.ViewObject.Visibility
-    doc.redo()
-    FreeCADGui.updateGui()
-    obj = doc.getObject(obj.Name)
-    note("undo", changed=changed, undone=undone, undone_keep=obj is not None and obj.KeepTriangles,
-         after_undo_all=after_undo_all, mesh_visible_after_undo=mesh_visible_after_undo,
-         mesh_hidden_after_redo=not mesh.ViewObject.Visibility, redone=obj is not None and feature.is_quadpatch(obj),
-         redone_faces=obj.Faces if obj is not None else None)
 
+def task_panel_step(doc, obj):
+    from freecad.quadpatch import feature
     # Task panel: Apply shows live numbers, Cancel restores, OK keeps.
     vp = obj.ViewObject.Proxy
     vp.doubleClicked(obj.ViewObject)
@@ -161,6 +159,33 @@ def full_session():
                    "dialog_closed": not FreeCADGui.Control.activeDialog()},
          undo_after_ok=list(doc.UndoNames)[:1])
 
+
+def full_session():
+    from freecad.quadpatch import feature
+    doc, mesh, obj = decompose_step()
+    # A parameter change is one undoable step; undo restores shape and colours.
+    doc.openTransaction("Keep no triangles")
+    obj.KeepTriangles = False
+    doc.recompute()
+    doc.commitTransaction()
+    changed = faces_and_colours(obj)
+    doc.undo()
+    FreeCADGui.updateGui()
+    undone = faces_and_colours(obj)
+    doc.undo()                     # the command itself
+    FreeCADGui.updateGui()
+    after_undo_all = [o.Name for o in doc.Objects]
+    mesh_visible_after_undo = mesh.ViewObject.Visibility
+    doc.redo()
+    FreeCADGui.updateGui()
+    obj = doc.getObject(obj.Name)
+    note("undo", changed=changed, undone=undone, undone_keep=obj is not None and obj.KeepTriangles,
+         after_undo_all=after_undo_all, mesh_visible_after_undo=mesh_visible_after_undo,
+         mesh_hidden_after_redo=not mesh.ViewObject.Visibility, redone=obj is not None and feature.is_quadpatch(obj),
+         redone_faces=obj.Faces if obj is not None else None)
+
+    task_panel_step(doc, obj)
+
     # Save, close, reopen: the proxies come back and recompute still works.
     path = os.path.join(OUT, "session.FCStd")
     doc.saveAs(path)
@@ -186,6 +211,17 @@ def full_session():
         FreeCAD.closeDocument(other.Name)
         FreeCAD.setActiveDocument(doc.Name)
 
+    export_and_bad_meshes(doc, obj)
+    background()
+    import ux_session
+    ux_session.run(note, doc, obj, report_view_text, press, DIALOGS)
+
+    preferences(doc)
+    FreeCAD.closeDocument(doc.Name)
+
+def export_and_bad_meshes(doc, obj):
+    from freecad.quadpatch import feature
+    from freecad.quadpatch.gui import commands
     # Export through the command's own function (the file dialog is Qt's).
     step = os.path.join(OUT, "patches.step")
     FreeCADGui.Selection.clearSelection()
@@ -218,6 +254,9 @@ def full_session():
     sources = [doc.getObject(n).Source.Name for n in new if feature.is_quadpatch(doc.getObject(n))]
     note("mixed", dialogs=DIALOGS[seen:], sources=sources, undo=list(doc.UndoNames)[:1])
 
+
+def background():
+    from freecad.quadpatch import feature
     # Long work runs off the GUI thread: events are processed meanwhile, the
     # result and the worker's exceptions come back to this thread.
     from freecad.quadpatch.feature import StageProgress
@@ -253,29 +292,11 @@ def full_session():
     except feature.MeshError as exc:
         raised = str(exc)
 
-    class AbortingBar(StageProgress):
-        """The user pressing Esc (and confirming) once a third of the work is done."""
-        def show(self, stage, fraction):
-            if fraction >= 0.3:
-                raise FreeCAD.Base.FreeCADAbort("Aborting...")
-            super().show(stage, fraction)
+    note("background", value=value, ticks_while_working=len(ticks), raised=raised)
 
-    reached = []
 
-    def counting(progress):
-        for k in range(20):
-            progress("counting", k / 20)
-            reached.append(k)
-            time.sleep(0.05)
-        return "finished"
-
-    try:
-        outcome = run(counting, AbortingBar("test"))
-    except FreeCAD.Base.FreeCADAbort:
-        outcome = "aborted"
-    note("background", value=value, ticks_while_working=len(ticks), raised=raised,
-         cancel_outcome=outcome, cancel_steps=len(reached))
-
+def preferences(doc):
+    from freecad.quadpatch import feature
     # The preferences page is in FreeCAD's Preferences dialog, and what it
     # saves becomes the default of the next feature.
     seen = {}
@@ -304,7 +325,6 @@ def full_session():
     from freecad.quadpatch import make_patches
     made = make_patches(make_grid_mesh(doc, "Grid3"))
     note("preferences", saved_qmax=saved, new_feature_qmax=made.Qmax.Value, **seen)
-    FreeCAD.closeDocument(doc.Name)
 
 
 EDITORS = (QtGui.QAbstractSpinBox, QtGui.QComboBox, QtGui.QCheckBox)
@@ -359,6 +379,9 @@ def main():
         registration()
         if MODE == "full":
             full_session()
+        elif MODE == "cancel":
+            import cancel_session
+            cancel_session.run(note, report_view_text, press)
     except Exception:
         result["error"] = traceback.format_exc()
     for name in list(FreeCAD.listDocuments()):

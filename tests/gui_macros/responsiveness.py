@@ -10,7 +10,7 @@ import time
 import FreeCAD
 import FreeCADGui
 import Mesh
-from PySide import QtCore
+from PySide import QtCore, QtGui
 
 OUT = os.environ["QUADPATCH_GUI_OUT"]
 ticks, messages = [], []
@@ -19,7 +19,9 @@ bar = FreeCADGui.getMainWindow().statusBar()
 
 def tick():
     ticks.append(time.time())
-    text = bar.currentMessage()
+    ours = bar.findChild(QtGui.QWidget, "QuadPatchProgress")      # the workbench's progress field, while up
+    labels = ours.findChildren(QtGui.QLabel) if ours is not None and ours.isVisible() else []
+    text = labels[0].text() if labels else bar.currentMessage()
     if text and (not messages or messages[-1][1] != text):
         messages.append((round(ticks[-1] - start, 2), text))
 

@@ -89,25 +89,27 @@ def build_shape(dec, degree=3, keep_triangles=True, progress=None, memory_guard=
     if not 1 <= int(degree) <= 5:
         raise ValueError(f"degree must be between 1 and 5, got {degree}")
     V = FreeCAD.Vector
-    faces, face_patch = [], []
+    faces, face_patch, face_triangle = [], [], []
     for k, patch in enumerate(dec.patches):
         pts = [[V(*dec.vertices[i]) for i in row] for row in patch.grid]
         surface = Part.BSplineSurface()
         surface.interpolate(pts)
         faces.append(surface.toShape())
         face_patch.append(k)
+        face_triangle.append(-1)
     if keep_triangles:
         for t in dec.leftover_triangles:
             a, b, c = (V(*dec.vertices[i]) for i in dec.triangles[t])
             faces.append(Part.Face(Part.makePolygon([a, b, c, a])))
             face_patch.append(-1)
+            face_triangle.append(int(t))
     if progress:
         progress("surfaces", 1.0)
     shape = Part.Compound(faces)   # Part.makeCompound segfaults in Debian 13's FreeCAD 1.0
     report = {"faces": len(faces), "patches": len(dec.patches), "triangle_faces": face_patch.count(-1),
               "shells": 0, "free_edges": 0, "closed": False, "valid": shape.isValid(),
               "max_vertex_distance": 0.0, "max_gap": 0.0, "volume": 0.0}
-    return types.SimpleNamespace(shape=shape, face_patch=face_patch, report=report)
+    return types.SimpleNamespace(shape=shape, face_patch=face_patch, report=report, face_triangle=face_triangle)
 
 
 def install(monkeypatch):

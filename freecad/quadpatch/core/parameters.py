@@ -22,10 +22,18 @@ from fractions import Fraction
 from typing import Optional, Tuple
 
 PAPER = "the paper (Bénière et al.)"
+#: The paper, in full, for the GUI's tooltips and the README.
+CITATION = ("R. Bénière, G. Subsol, W. Puech, G. Gesquière, F. Le Breton: \"Decomposition of a 3D triangular mesh "
+            "into quadrangulated patches\", SciTePress, 2010")
 METHODS = ("paper", "improved")
 DEGREES = (1, 3)          # what the CAD layer builds: bilinear or bicubic faces
 KINDS = ("angle", "float", "int", "bool", "choice")
 GROUPS = ("pairing", "patches", "improved method", "surfaces")
+#: The GUI's title of each group (the task panel and the preferences page show the parameters grouped).
+GROUP_TITLES = {"pairing": "Pairing triangles into quads", "patches": "Patches",
+                "improved method": "Improved method only", "surfaces": "CAD surfaces"}
+#: The GUI's unit suffix of each declared unit (angles are degrees there).
+GUI_UNITS = {"rad": "\u00b0", "quads": "quads", "patches": "patches"}
 #: Where the preferences page stores the defaults of new features, one key per property name.
 PREFERENCES = "User parameter:BaseApp/Preferences/Mod/QuadPatch"
 
@@ -59,6 +67,35 @@ class Parameter:
     decimals: int = 1             # of a float spin box
     metavar: str = ""             # command-line placeholder
     commands: Tuple[str, ...] = ("decompose", "convert")
+    symbol: str = ""              # the GUI shows it in brackets after the label: the paper's name for it
+
+    @property
+    def gui_label(self) -> str:
+        """The label with the symbol in brackets, as the task panel and the preferences page show it."""
+        return f"{self.label} ({self.symbol})" if self.symbol else self.label
+
+    @property
+    def gui_unit(self) -> str:
+        """The unit the GUI's editor shows after the number ('' for none)."""
+        return GUI_UNITS.get(self.unit, "")
+
+    def gui_tooltip(self) -> str:
+        """The tooltip, then the valid values and the default in the GUI's units, then the paper in full."""
+        unit = self.gui_unit
+        def shown(value):
+            text = f"{self.to_property(value):g}" if self.kind in ("angle", "float") else str(value)
+            return f"{text}{unit if unit == chr(176) else (' ' + unit if unit else '')}"
+        if self.choices:
+            valid = "one of " + ", ".join(str(c) for c in self.choices)
+        elif self.kind == "bool":
+            valid = "on or off"
+        else:
+            low, high = self.minimum, self.maximum
+            valid = (f"from {shown(low)}" + ("" if not self.minimum_open else " (excluded)") if low is not None
+                     else "any") + (f" to {shown(high)}" if high is not None else "")
+        only = " Used by the improved method only." if self.method == "improved" else ""
+        default = ("on" if self.default else "off") if self.kind == "bool" else shown(self.default)
+        return f"{self.tooltip}{only}\nValid: {valid}; default {default}.\nPaper: {CITATION}."
 
     @property
     def property_type(self) -> str:
@@ -138,12 +175,12 @@ def _p(**kw) -> Parameter:
 
 PARAMETERS: Tuple[Parameter, ...] = (
     _p(name="q_max", kind="angle", default=math.pi / 2, unit="rad", minimum=0.0, editor=(0.0, 360.0, 5.0),
-       label="Largest quad quality Q", flag="--q-max", prop="Qmax", group="pairing", metavar="RAD",
+       label="Largest quad quality Q", flag="--q-max", prop="Qmax", group="pairing", metavar="RAD", symbol="Qmax",
        tooltip=f"Quads whose quality Q (Eq. 1 of {PAPER}) exceeds this are never formed; the paper uses "
                "90 degrees. A bigger value forms more, less regular quads."),
     _p(name="phi_min", kind="angle", default=5 * math.pi / 6, unit="rad", minimum=0.0, maximum=2 * math.pi,
        editor=(0.0, 180.0, 5.0), label="Smallest dihedral angle", flag="--phi-min", prop="PhiMin",
-       group="pairing", metavar="RAD",
+       group="pairing", metavar="RAD", symbol="\u03c6min",
        tooltip=f"Two triangles folded sharper than this never form a quad ({PAPER} uses 150 degrees). "
                "A bigger value keeps more folds as patch borders: smaller, flatter patches."),
     _p(name="min_polygon_quads", kind="int", default=2, unit="quads", minimum=1, maximum=None,
@@ -163,7 +200,7 @@ PARAMETERS: Tuple[Parameter, ...] = (
                "value covers more triangles with small patches."),
     _p(name="phi_floor", kind="angle", default=2 * math.pi / 3, unit="rad", minimum=0.0, maximum=2 * math.pi,
        editor=(0.0, 180.0, 5.0), label="Dihedral angle for isolated folds", flag="--phi-floor", prop="PhiFloor",
-       group="improved method", method="improved", metavar="RAD",
+       group="improved method", method="improved", metavar="RAD", symbol="\u03c6floor",
        tooltip="Improved method: isolated folds (noise, not part of a crease) may be merged down to this "
                f"dihedral angle instead of the smallest dihedral angle ({PAPER} suggests relaxing it where the "
                "surface is rough); that angle or more turns it off. A bigger value merges fewer folds."),

@@ -27,6 +27,8 @@ def install():
     hooks.runner = run_in_background
     if _attach_view_provider not in hooks.on_restored:
         hooks.on_restored.append(_attach_view_provider)
+    from .patch_inspector import watch_selection
+    watch_selection()
 
 
 def _attach_view_provider(obj):

@@ -19,19 +19,26 @@ from ..colours import face_rgb
 _OPAQUE = 0.0      # a transparency, as DiffuseColor holds it up to 0.21
 
 
-def face_colours(face_patch):
-    """(r, g, b, transparency) per face: the 0.20/0.21 DiffuseColor list, all faces opaque."""
-    return [(*rgb, _OPAQUE) for rgb in face_rgb(face_patch)]
+#: Transparency of the faces around an isolated patch (see patch_inspector.py).
+FADED = 0.85
+
+
+def face_colours(face_patch, colour_of_patch=None, faded=()):
+    """(r, g, b, transparency) per face: the 0.20/0.21 DiffuseColor list; opaque but for the ``faded`` faces."""
+    faded = set(faded)
+    return [(*rgb, FADED if i in faded else _OPAQUE)
+            for i, rgb in enumerate(face_rgb(face_patch, colour_of_patch))]
 
 
 def _uses_appearance(vobj):
     return hasattr(vobj, "ShapeAppearance")
 
 
-def apply_face_colours(vobj, face_patch):
-    """Colour ``vobj``'s faces by patch, opaque, on FreeCAD 0.20 to 1.x."""
+def apply_face_colours(vobj, face_patch, colour_of_patch=None, faded=()):
+    """Colour ``vobj``'s faces by patch on FreeCAD 0.20 to 1.x: opaque, but for the ``faded`` face indices."""
+    colours = face_colours(face_patch, colour_of_patch, faded)
     if not _uses_appearance(vobj):
-        vobj.DiffuseColor = face_colours(face_patch)
+        vobj.DiffuseColor = colours
         return
     # Keep the object's own lighting (ambient, specular, emissive, shininess);
     # only the diffuse colour differs from face to face.
@@ -39,8 +46,8 @@ def apply_face_colours(vobj, face_patch):
     base = current[0] if current else None
     keep = {name: getattr(base, name) for name in ("AmbientColor", "SpecularColor", "EmissiveColor", "Shininess")
             if base is not None and hasattr(base, name)}
-    vobj.ShapeAppearance = [FreeCAD.Material(DiffuseColor=rgb, Transparency=0.0, **keep)
-                            for rgb in face_rgb(face_patch)]
+    vobj.ShapeAppearance = [FreeCAD.Material(DiffuseColor=tuple(c[:3]), Transparency=c[3], **keep)
+                            for c in colours]
 
 
 def shown_colours(vobj):

@@ -8,9 +8,9 @@ import FreeCADGui
 from PySide import QtCore, QtGui
 
 from .. import feature
-from ..core.parameters import BY_PROPERTY, PARAMETERS
+from ..colours import LEGEND
 from . import icon
-from .editors import editor_value, label, make_editor, set_editor_value
+from .editors import ParameterForm
 
 tr = FreeCAD.Qt.translate
 
@@ -32,35 +32,34 @@ class QuadPatchTaskPanel:
         self.form = QtGui.QWidget()
         self.form.setWindowTitle(tr("QuadPatch", "QuadPatch parameters"))
         self.form.setWindowIcon(QtGui.QIcon(icon("QuadPatchFeature")))
-        layout = QtGui.QFormLayout(self.form)
-        self.widgets = {}
-        for p in PARAMETERS:
-            self.widgets[p.prop] = make_editor(p)
-            layout.addRow(label(p), self.widgets[p.prop])
+        layout = QtGui.QVBoxLayout(self.form)
+        self.parameters = ParameterForm(self.form)
+        self.widgets = self.parameters.widgets
+        layout.addWidget(self.parameters.widget)
         self.results = QtGui.QLabel()
+        self.results.setObjectName("QuadPatchResults")
         self.results.setWordWrap(True)     # the combo view is narrow: the numbers must not be cut off
         self.results.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
-        layout.addRow(self.results)
+        layout.addWidget(self.results)
+        self.legend = QtGui.QLabel(tr("QuadPatch", LEGEND) + "\n" +
+                                   tr("QuadPatch", "Esc, or Cancel beside the progress bar, stops Apply."))
+        self.legend.setWordWrap(True)
+        layout.addWidget(self.legend)
         self.show_parameters(self.saved)
         self.show_results()
 
     def show_parameters(self, values):
-        for name, value in values.items():
-            set_editor_value(self.widgets[name], value)
+        self.parameters.set_values(values)
 
     def values(self):
-        return {name: editor_value(BY_PROPERTY[name], widget) for name, widget in self.widgets.items()}
+        return self.parameters.values()
 
     def show_results(self):
         o = self.obj
         if o.Status != "OK":
-            text = tr("QuadPatch", "Error: {}").format(o.Status) if o.Status else ""
+            text = tr("QuadPatch", "Failed: {}").format(o.Status) if o.Status else ""
         else:
-            text = tr("QuadPatch", "{} patches, {} quads, {:.2f} % of the triangles covered, {} left over\n"
-                                   "{} faces, closed: {}, valid: {}, max gap {:.3g} mm").format(
-                o.Patches, o.Quads, o.Coverage, o.LeftoverTriangles, o.Faces,
-                tr("QuadPatch", "yes") if o.Closed else tr("QuadPatch", "no"),
-                tr("QuadPatch", "yes") if o.Valid else tr("QuadPatch", "no"), o.MaxGap)
+            text = tr("QuadPatch", "Result: {}").format(feature.summary(o))
         self.results.setText(text)
 
     def apply(self):
@@ -71,13 +70,25 @@ class QuadPatchTaskPanel:
             # Through doCommand so that macro recording has the edit too.
             doc = f"App.getDocument({self.doc.Name!r})"
             ref = f"{doc}.getObject({self.obj.Name!r})"
-            for name, value in changed.items():
-                FreeCADGui.doCommand(f"{ref}.{name} = {value!r}")
-            if not changed:
-                FreeCADGui.doCommand(f"{ref}.touch()")    # retry after an error
-            FreeCADGui.doCommand(f"{doc}.recompute()")
+            with feature.quiet_failures(self.obj, failures=False):
+                for name, value in changed.items():
+                    FreeCADGui.doCommand(f"{ref}.{name} = {value!r}")
+                if not changed:
+                    FreeCADGui.doCommand(f"{ref}.touch()")    # retry after an error
+                FreeCADGui.doCommand(f"{doc}.recompute()")
+            if feature.take_cancelled(self.obj):
+                self._undo_cancelled_apply(current)
+                return
             FreeCADGui.updateGui()
         self.show_results()
+
+    def _undo_cancelled_apply(self, before):
+        """Cancel (Esc) during Apply: the feature's parameters as before it, its shape never changed."""
+        feature.set_parameters(self.obj, before)
+        self.obj.purgeTouched()
+        FreeCAD.Console.PrintMessage(tr("QuadPatch", "QuadPatch {}: Apply cancelled; the feature is as it was\n")
+                                     .format(self.obj.Label))
+        self.results.setText(tr("QuadPatch", "Apply cancelled: the feature is unchanged; Apply again to retry."))
 
     def _differs(self, name, shown, value):
         # A spin box rounds to its decimals: that alone is no change.
@@ -95,7 +106,11 @@ class QuadPatchTaskPanel:
 
     def accept(self):
         self.apply()
-        self.doc.commitTransaction()
+        if feature.parameters(self.obj) == self.saved and self.obj.Status == "OK":
+            self.doc.abortTransaction()      # nothing changed (a cancelled Apply, say): no undo step
+            self.obj.purgeTouched()          # its shape is that of these parameters
+        else:
+            self.doc.commitTransaction()
         self._close()
         return True
 
