@@ -61,7 +61,9 @@ def test_face_patch_follows_the_shape_faces():
     res = build_shape(dec)
     for face, p in zip(res.shape.Faces, res.face_patch):
         if p < 0:
-            assert face.Surface.TypeId == "Part::GeomPlane" and len(face.Edges) == 3
+            # a flat leftover triangle is a plane, a curved one a bicubic face with one collapsed side
+            assert len(face.Vertexes) == 3 and (face.Surface.TypeId == "Part::GeomPlane"
+                                                or sum(e.Degenerated for e in face.Edges) == 1)
         else:
             m, n = dec.patches[p].shape
             assert face.Surface.TypeId == "Part::GeomBSplineSurface"
@@ -194,9 +196,9 @@ def test_rounded_poles_keep_every_promise_and_are_multiples_of_the_quantum():
     assert r["max_vertex_distance"] <= 1e-9 * r["bbox_diagonal"]
     assert r["max_gap"] <= 1e-7
     checked = 0
-    for face in res.shape.Faces:
+    for face, p in zip(res.shape.Faces, res.face_patch):
         s = face.Surface
-        if s.TypeId != "Part::GeomBSplineSurface":
+        if p < 0:           # leftover triangles (curved ones are B-splines too, with their own poles)
             continue
         P = np.array([[(p.x, p.y, p.z) for p in row] for row in s.getPoles()])
         assert np.all(np.abs(P / q - np.round(P / q)) < 1e-3)

@@ -91,12 +91,13 @@ def test_every_patch_vertex_lies_on_its_face(converted):
     assert res.report["max_vertex_distance"] <= 1e-9 * diag
 
 
-def test_patches_exist_and_leftover_triangles_are_planar_faces(converted):
+def test_patches_exist_and_leftover_triangles_are_planes_or_collapsed_bicubics(converted):
     name, V, T, dec, res = converted
     assert len(dec.patches) >= 1
     for face, p in zip(res.shape.Faces, res.face_patch):
         if p < 0:
-            assert face.Surface.TypeId == "Part::GeomPlane"
+            assert len(face.Vertexes) == 3 and (face.Surface.TypeId == "Part::GeomPlane"
+                                                or sum(e.Degenerated for e in face.Edges) == 1)
 
 
 def test_degree_one_also_closes(converted):

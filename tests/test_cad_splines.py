@@ -92,8 +92,12 @@ def test_smooth_chains_are_c2_through_every_joined_vertex_and_keep_their_end_tan
         assert np.allclose(Vv - ca[1], cb[0] - Vv, atol=1e-14)
         assert np.allclose(Vv - 2 * ca[1] + ca[0], cb[1] - 2 * cb[0] + Vv, atol=1e-13)
     # every handle not inside a chain (chain ends, joins to straight edges, free
-    # ends) is the C1 construction's, so curves outside the chains do not change
-    keep = ~e.c2
+    # ends) is the C1 construction's, so curves outside the chains do not change,
+    # except where they leave a vertex a C2 chain runs through: their tangent plane
+    # there is turned to contain the chain's tangent (G1 at that vertex)
+    through = np.zeros(len(dec.vertices), bool)
+    through[e.ends[e.c2]] = True
+    keep = ~e.c2 & ~through[e.ends]
     assert keep.any() and (~keep).any()
     assert np.array_equal(e.inner[keep], c1.inner[keep])
     assert not np.allclose(e.inner[~keep], c1.inner[~keep])

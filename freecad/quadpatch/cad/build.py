@@ -19,8 +19,9 @@ from ..core.parameters import DEGREES
 from ..fcenv import load_part
 from .topology import Assembly, assemble
 
-#: Closed solids keep their volume within this fraction of the mesh's (see fit_volume).
-VOLUME_TOLERANCE = 0.004
+#: Closed solids keep their volume within this fraction of the mesh's (see fit_volume): loose enough
+#: for the true bulge of a smooth surface over a coarse mesh, tight enough to catch an overshoot.
+VOLUME_TOLERANCE = 0.01
 
 #: At most this many vertices / shared edges are measured with OpenCASCADE for the report
 #: (spread evenly; the report says how many).  Every one of them is exact by construction,
@@ -301,7 +302,10 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     ``memory_guard=False`` for a caller that checked before decomposing, as
     run_convert and the document feature do).
     ``fit_volume`` (default) shortens the tangent handles of a coarse closed
-    mesh until the solid's volume is within 0.4 % of the mesh's.
+    mesh until the solid's volume is within VOLUME_TOLERANCE of the mesh's (a
+    smooth surface through a coarse mesh's vertices rightly bulges past its
+    flat triangles: a tessellated sphere's true volume is ~0.7 % above its
+    mesh's, and shortening the handles to hide that costs smoothness).
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
     which on big meshes cost about as much as the build.
     ``opencascade=False`` builds the records only (``shape`` None): no

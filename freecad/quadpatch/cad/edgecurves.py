@@ -37,6 +37,13 @@ class MeshEdges:
               with a mirrored handle (C1 with uniform knots), or -1.
     c2:       (E, 2) True where that continuation is also C2: the two edges are
               consecutive pieces of one uniform cubic spline along a chain of edges.
+    end_sector: (E, 2, 2) at each end, the sector (see _sectors) of the edge's first and
+              second triangle there (the first again for an edge of one triangle).
+    sector_normal: (S, 3) unit normal of each sector's tangent plane (turned to contain the
+              tangent of a curve running through its vertex).
+    sector_vertex: (S,) the vertex of each sector.
+    corner_sector: (m, 3) the sector of each triangle corner.
+    sector_shape: (S, 3, 3) each sector's shape operator (see _sector_shapes).
     """
 
     n_vertices: int
@@ -47,6 +54,37 @@ class MeshEdges:
     inner: np.ndarray
     partner: np.ndarray
     c2: np.ndarray
+    end_sector: np.ndarray = None
+    sector_normal: np.ndarray = None
+    sector_vertex: np.ndarray = None
+    corner_sector: np.ndarray = None
+    sector_shape: np.ndarray = None
+
+    def corner_sector_of(self, v, w1, w2) -> np.ndarray:
+        """(...,) int the sector at vertices v that edges (v, w1) and (v, w2) both border
+        (a face's corner between those two sides)."""
+        e1 = self.lookup(v, w1)
+        e2 = self.lookup(v, w2)
+        s1 = self.end_sector[e1, self.end_of(e1, v)]               # (..., 2)
+        s2 = self.end_sector[e2, self.end_of(e2, v)]
+        first = (s1[..., 0:1] == s2).any(-1)
+        second = (s1[..., 1:2] == s2).any(-1) & ~first
+        # no common one (a side on an edge of three or more triangles, which end_sector does not
+        # all hold): the first sector of the side with fewer triangles
+        fewer = np.where(self.tri_count[e2] < self.tri_count[e1], s2[..., 0], s1[..., 0])
+        return np.where(first, s1[..., 0], np.where(second, s1[..., 1], fewer))
+
+    def tangent_sector(self, v, w) -> np.ndarray:
+        """(...,) int the sector at vertices v of the first triangle of edges (v, w)."""
+        e = self.lookup(v, w)
+        return self.end_sector[e, self.end_of(e, v), 0]
+
+    def tangent_normal(self, v, w) -> np.ndarray:
+        """(..., 3) unit normal of the tangent plane at vertices v of the sector of the first triangle of edges (v, w).
+
+        The plane every curve leaving v in that sector starts in (see build_mesh_edges).
+        """
+        return self.sector_normal[self.tangent_sector(v, w)]
 
     @property
     def linear(self) -> np.ndarray:
@@ -164,95 +202,124 @@ def _half_edges(T, nv) -> _HalfEdges:
                       ends=np.stack([keys // nv, keys % nv], axis=1), counts=counts)
 
 
-def _edge_normals(he: _HalfEdges, un, straight, crease_angle):
-    """(E, 3) float unit normal of each edge: its triangles' unit normals un (m, 3), the second
-    aligned with the first (so the result does not depend on the mesh's orientation).
+def _smooth_edges(he: _HalfEdges, un, crease_angle):
+    """(E,) bool: edges of exactly two triangles (unit normals un (m, 3)) bending by less than crease_angle.
 
-    Edges whose two triangles bend by more than crease_angle are marked in straight (E,) bool.
+    The second triangle's normal is turned to agree with the first where the
+    two run the edge the same way, so the result does not depend on the winding.
     """
+    smooth = np.zeros(len(he.keys), bool)
+    has2 = np.flatnonzero(he.counts == 2)
+    if len(has2):
+        h1 = he.by_edge[he.first[has2]]
+        h2 = he.by_edge[he.first[has2] + 1]
+        sgn = np.where(he.half[h1, 0] != he.half[h2, 0], 1.0, -1.0)   # opposite directions: consistent
+        cosang = np.einsum("ij,ij->i", un[h1 // 3], un[h2 // 3]) * sgn
+        smooth[has2] = cosang >= math.cos(crease_angle)
+    return smooth
+
+
+def _sectors(T, fn, he: _HalfEdges, smooth_edge, nv):
+    """The smooth sectors around every vertex: (corner_sector (m, 3) int, sector_normal (S, 3), sector_vertex (S,)).
+
+    A sector is a maximal fan of a vertex's triangles joined across smooth
+    edges (smooth_edge (E,) bool: two triangles bending by less than the
+    crease angle); a vertex with no crease through it has one sector, a
+    vertex on a crease one per side.  Its normal is the area-weighted sum of
+    its triangles' normals fn (m, 3) (twice the area times the unit normal),
+    each turned to agree with the sector's first triangle, so the result does
+    not depend on the triangles' winding.  Corner c of triangle t is row 3 t + c.
+    """
+    m = len(T)
+    n_corner = 3 * m
+    corner_of = np.arange(n_corner)
+    e2 = np.flatnonzero(smooth_edge & (he.counts == 2))
+    t1 = he.by_edge[he.first[e2]] // 3
+    t2 = he.by_edge[he.first[e2] + 1] // 3
+    xs, ys = [], []
+    for end in (0, 1):
+        v = he.ends[e2, end]
+        xs.append(3 * t1 + np.argmax(T[t1] == v[:, None], axis=1))
+        ys.append(3 * t2 + np.argmax(T[t2] == v[:, None], axis=1))
+    x = np.concatenate(xs)
+    y = np.concatenate(ys)
+    label = corner_of.copy()
+    while len(x):
+        la, lb = label[x], label[y]
+        if np.array_equal(la, lb):
+            break
+        low = np.minimum(la, lb)
+        np.minimum.at(label, la, low)
+        np.minimum.at(label, lb, low)
+        while True:
+            jumped = label[label]
+            if np.array_equal(jumped, label):
+                break
+            label = jumped
+    roots, sector = np.unique(label, return_inverse=True)
+    tri = corner_of // 3
+    sgn = np.where(np.einsum("ij,ij->i", fn[tri], fn[label // 3]) < 0, -1.0, 1.0)
+    acc = np.stack([np.bincount(sector, weights=sgn * fn[tri, c], minlength=len(roots)) for c in range(3)], 1)
+    return sector.reshape(m, 3), _unit(acc), T.ravel()[roots]
+
+
+def _end_sectors(T, he: _HalfEdges, corner_sector):
+    """(E, 2, 2) int: at each end of each edge (0: lo, 1: hi), the sector of its first and second
+    triangle there (the first again where the edge has one triangle)."""
     E = len(he.keys)
-    tri_of_half = np.arange(len(he.half)) // 3
-    first = np.full(E, -1, np.int64)
-    second = np.full(E, -1, np.int64)
-    first[:] = he.by_edge[he.first]
-    has2 = he.counts >= 2
-    second[has2] = he.by_edge[he.first[has2] + 1]
-    n_e = un[tri_of_half[first]].copy()
-    if np.any(has2):
-        h1 = he.half[first[has2]]
-        h2 = he.half[second[has2]]
-        consistent = h1[:, 0] != h2[:, 0]  # opposite directions <=> consistently oriented
-        sgn = np.where(consistent, 1.0, -1.0)
-        n2 = un[tri_of_half[second[has2]]] * sgn[:, None]
-        cosang = np.einsum("ij,ij->i", n_e[has2], n2)
-        crease = cosang < math.cos(crease_angle)
-        idx2 = np.flatnonzero(has2)
-        straight[idx2[crease]] = True
-        n_e[has2] = n_e[has2] + n2
-    return _unit(n_e)
+    t1 = he.by_edge[he.first] // 3
+    t2 = np.where(he.counts >= 2, he.by_edge[np.minimum(he.first + 1, len(he.by_edge) - 1)] // 3, t1)
+    out = np.empty((E, 2, 2), np.int64)
+    for end in (0, 1):
+        v = he.ends[:, end]
+        for k, t in enumerate((t1, t2)):
+            out[:, end, k] = corner_sector[t, np.argmax(T[t] == v[:, None], axis=1)]
+    return out
 
 
-def _end_normals(T, fn, un, nv, end_v, end_n, crease_angle):
-    """(q, 3) float crease-aware normal at vertices end_v (q,) int of edges of normals end_n (q, 3).
+def _end_tangents(V, ends, idx, end_sector, sector_normal):
+    """(k, 2, 3) unit tangents leaving each end of edges idx (k,) int into the edge (0: at lo, 1: at hi).
 
-    The area-weighted normals of the vertex's triangles that face the way
-    the edge does.  Smooth vertices (every triangle within half the crease
-    angle of the vertex normal) take the plain vertex normal: the sector
-    rule would include every triangle there anyway.  fn (m, 3) float:
-    triangle normals times twice the area; un: the same made unit.
+    In the tangent plane of the edge's sector there (the chord projected onto
+    it); a crease edge (its two triangles in different sectors) runs along
+    the line where its two sector planes meet, so that it lies in both.
     """
-    vt = T.ravel()
-    vn = np.stack([np.bincount(vt, weights=np.repeat(fn[:, c], 3), minlength=nv) for c in range(3)], 1)
-    vnu = _unit(vn)
-    corner_ok = np.abs(np.einsum("ik,ijk->ij", un, vnu[T])) >= math.cos(crease_angle / 2)
-    smooth_v = np.bincount(vt, weights=~corner_ok.ravel(), minlength=nv) == 0
-    nrm = vnu[end_v].copy()
-    rough = np.flatnonzero(~smooth_v[end_v])
-    if len(rough):
-        vorder = np.argsort(vt, kind="stable")
-        vtri = vorder // 3
-        vstart = np.concatenate([[0], np.cumsum(np.bincount(vt, minlength=nv))])
-        rv = end_v[rough]
-        deg = vstart[rv + 1] - vstart[rv]
-        rep = np.repeat(np.arange(len(rv)), deg)
-        offs = np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg)
-        tri = vtri[vstart[rv][rep] + offs]
-        dots = np.einsum("ij,ij->i", un[tri], end_n[rough][rep])
-        w = np.where(np.abs(dots) >= math.cos(crease_angle), np.sign(dots), 0.0)
-        acc = np.zeros((len(rv), 3))
-        for c in range(3):
-            acc[:, c] = np.bincount(rep, weights=w * fn[tri, c], minlength=len(rv))
-        nrm[rough] = _unit(acc)
-    return nrm
+    out = np.zeros((len(idx), 2, 3))
+    for k in (0, 1):
+        chord = V[ends[idx, 1 - k]] - V[ends[idx, k]]
+        n1 = sector_normal[end_sector[idx, k, 0]]
+        n2 = sector_normal[end_sector[idx, k, 1]]
+        t = chord - np.einsum("ij,ij->i", chord, n1)[:, None] * n1
+        c = np.cross(n1, n2)
+        along = np.linalg.norm(c, axis=1) > 0.05
+        c = np.where((np.einsum("ij,ij->i", c, chord) < 0)[:, None], -c, c)
+        t = np.where(along[:, None], c, t)
+        out[:, k] = _unit(t)
+    return out
 
 
-def _tangent_handles(V, ends, curved, nrm, inner, straight, handle_scale):
-    """Each curved edge's handles along its end tangents (the chord projected off the end normals).
+def _tangent_handles(V, ends, curved, tangents, inner, straight, handle_scale, mark=True):
+    """Each curved edge's handles along its end tangents (k, 2, 3) unit, curved (k,) int edge indices.
 
-    curved : (k,) int edge indices; nrm : (2 k, 3) float their end normals,
-    all lo ends then all hi ends.  Writes inner (E, 2, 3) of the edges whose
-    tangents are trusted; the others (tangent too far from the chord, or
-    both along it: flat regions) keep the straight thirds and are marked in
-    straight (E,) bool.
+    Writes inner (E, 2, 3) of the edges whose tangents are trusted; the
+    others (tangent too far from the chord, or both along it: flat regions)
+    keep the straight thirds and, with ``mark``, are marked in straight (E,) bool.
+    Returns the (k,) bool mask of the edges written.
     """
-    k = len(curved)
     d = V[ends[curved, 1]] - V[ends[curved, 0]]
-    dd = np.concatenate([d, d])
-    t = dd - np.einsum("ij,ij->i", dd, nrm)[:, None] * nrm
-    tl = np.linalg.norm(t, axis=1)
-    dl = np.linalg.norm(dd, axis=1)
-    ok = (tl > 0) & (dl > 0)
-    cos_t = np.divide(np.einsum("ij,ij->i", t, dd), tl * dl, out=np.zeros_like(tl), where=ok)
-    ok &= cos_t >= math.cos(MAX_TANGENT_ANGLE)
-    ok = ok[:k] & ok[k:]
-    along = cos_t > 1.0 - 1e-13
-    ok &= ~(along[:k] & along[k:])
-    tu = np.divide(t, tl[:, None], out=np.zeros_like(t), where=tl[:, None] > 0)
+    dl = np.linalg.norm(d, axis=1)
+    du = _unit(d)
+    cos0 = np.einsum("ij,ij->i", tangents[:, 0], du)
+    cos1 = -np.einsum("ij,ij->i", tangents[:, 1], du)
+    ok = (dl > 0) & (cos0 >= math.cos(MAX_TANGENT_ANGLE)) & (cos1 >= math.cos(MAX_TANGENT_ANGLE))
+    ok &= ~((cos0 > 1.0 - 1e-13) & (cos1 > 1.0 - 1e-13))
     good = curved[ok]
-    length = handle_scale * np.linalg.norm(d[ok], axis=1)[:, None] / 3.0
-    inner[good, 0] = V[ends[good, 0]] + length * tu[:k][ok]
-    inner[good, 1] = V[ends[good, 1]] - length * tu[k:][ok]
-    straight[curved[~ok]] = True  # distrusted tangents and flat edges alike
+    length = handle_scale * dl[ok][:, None] / 3.0
+    inner[good, 0] = V[ends[good, 0]] + length * tangents[ok, 0]
+    inner[good, 1] = V[ends[good, 1]] + length * tangents[ok, 1]
+    if mark:
+        straight[curved[~ok]] = True  # distrusted tangents and flat edges alike
+    return ok
 
 
 def _claimed_joins(edges: MeshEdges, claims, V):
@@ -340,16 +407,21 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
                      crease_angle=CREASE_ANGLE, grids=(), handle_scale=1.0, c2=True) -> MeshEdges:
     """Canonical curve of every mesh edge.
 
-    straight_triangles: triangle indices whose edges must be straight (the
-    leftover triangles become planar faces, so their sides must be lines).
-    With degree 1 every edge is straight.
+    Every curve leaves each of its ends in the tangent plane of the smooth
+    sector it belongs to there (see _sectors; a crease edge along the line
+    where its two sectors' planes meet), so that all faces meeting at a
+    vertex can share one normal there (G1).
+    straight_triangles: triangle indices whose edges must be straight (faces
+    that must stay planar).  With degree 1 every edge is straight.
     grids: (grid, periodic) of every patch.  Where a grid line passes straight
     through a vertex and no other line claims a different continuation, the
     two edge curves get mirrored handles there (same direction, same length:
     C1, so surfaces and edge curves can drop that knot to multiplicity 2), and
     chains of such joins become C2 splines (multiplicity 1, see c2).  The
-    decision is global and made once, so every face still sees the same curve
-    for the same edge.
+    tangent planes of the vertices such a chain runs through are then turned
+    to contain its tangent, and the other curves leaving those vertices
+    follow (twice, for chains ending on other chains).  The decision is
+    global and made once, so every face still sees the same curve for the same edge.
     handle_scale: tangent handles are this times a third of the edge (1 follows
     a circular arc; smaller values pull the curves towards their chords).
     c2: with handle_scale 1, chains of C1 joins become C2 splines (see _smooth_chains).
@@ -360,7 +432,7 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
     he = _half_edges(T, nv)
     ends, E = he.ends, len(he.keys)
     d = V[ends[:, 1]] - V[ends[:, 0]]
-    straight = he.counts != 2
+    straight = he.counts != 2          # the mesh's own boundary stays a polyline (and non-manifold edges)
     if degree == 1 or E == 0:
         straight = np.ones(E, bool)
     fn = np.cross(V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]])  # 2 * area * unit normal
@@ -369,27 +441,151 @@ def build_mesh_edges(vertices, triangles, straight_triangles=None, degree=3,
         mark = np.zeros(len(T), bool)
         mark[np.asarray(straight_triangles, dtype=np.int64)] = True
         straight |= np.bincount(he.edge_of_half, weights=mark[np.arange(len(he.half)) // 3], minlength=E) > 0
-    n_e = _edge_normals(he, un, straight, crease_angle)
+    corner_sector, sector_normal, sector_vertex = _sectors(T, fn, he, _smooth_edges(he, un, crease_angle), nv)
+    end_sector = _end_sectors(T, he, corner_sector) if E else np.zeros((0, 2, 2), np.int64)
     inner = np.empty((E, 2, 3))
     inner[:, 0] = V[ends[:, 0]] + d / 3.0
     inner[:, 1] = V[ends[:, 1]] - d / 3.0
     curved = np.flatnonzero(~straight)
-    end_normal = None
     if len(curved):
-        end_v = ends[curved].T.ravel()  # all lo ends, then all hi ends
-        nrm = _end_normals(T, fn, un, nv, end_v, np.concatenate([n_e[curved], n_e[curved]]), crease_angle)
-        _tangent_handles(V, ends, curved, nrm, inner, straight, handle_scale)
-        end_normal = np.zeros((E, 2, 3))
-        end_normal[curved, 0] = nrm[:len(curved)]
-        end_normal[curved, 1] = nrm[len(curved):]
+        _tangent_handles(V, ends, curved, _end_tangents(V, ends, curved, end_sector, sector_normal), inner,
+                         straight, handle_scale)
     edges = MeshEdges(nv, he.keys, ends, he.counts, straight, inner, np.full((E, 2), -1, np.int64),
-                      np.zeros((E, 2), bool))
+                      np.zeros((E, 2), bool), end_sector=end_sector, sector_normal=sector_normal.copy(),
+                      sector_vertex=sector_vertex, corner_sector=corner_sector)
     claims = _grid_line_claims(grids) if (degree == 3 and len(curved)) else np.zeros((0, 3), np.int64)
     if len(claims):
-        _mirror_handles(edges, _claimed_joins(edges, claims, V), V, end_normal, handle_scale)
-        if c2 and handle_scale == 1.0:
+        slot_normal = sector_normal[end_sector[:, :, 0]]
+        pairs = _claimed_joins(edges, claims, V)
+        _mirror_handles(edges, pairs[~_corner_pairs(edges, grids, pairs)], V, slot_normal, handle_scale)
+        smooth = c2 and handle_scale == 1.0
+        if smooth:
             _smooth_chains(edges, V)
+        for _ in range(2):
+            edges.sector_normal = _turned_normals(edges, V, sector_normal)
+            free = _free_slots_at_chains(edges)
+            if not len(free):
+                break
+            fe = np.unique(free // 2)
+            tangents = _end_tangents(V, ends, fe, end_sector, edges.sector_normal)
+            keep = edges.inner[fe].copy()
+            ok = _tangent_handles(V, ends, fe, tangents, edges.inner, straight, handle_scale, mark=False)
+            # a slot that is part of a chain keeps its handle (only the free ends are turned)
+            chained = edges.partner[fe] >= 0
+            edges.inner[fe] = np.where(chained[:, :, None] | ~ok[:, None, None], keep, edges.inner[fe])
+            if smooth:
+                _smooth_chains(edges, V)
+        edges.sector_normal = _turned_normals(edges, V, sector_normal)
+    edges.sector_shape = _sector_shapes(edges, V)
     return edges
+
+
+def _sector_shapes(edges: MeshEdges, V) -> np.ndarray:
+    """(S, 3, 3) each sector's shape operator M, in its tangent plane: n(w) - n(v) ~ -M (x_w - x_v).
+
+    Least squares over the sector's edges (the normals at both ends on the
+    same triangle's side), as a symmetric 2 x 2 matrix in a basis of the
+    tangent plane, each edge weighted by its inverse squared length.  Why:
+    the normal field along every edge (patchsurface.shared_normals) leaves
+    each end with the derivative -M C', and because M is symmetric the two
+    sides of a face's corner then ask the same twist of it.
+    """
+    S = len(edges.sector_normal)
+    n = edges.sector_normal
+    ref = np.where((np.abs(n[:, 0]) < 0.9)[:, None], np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    e1 = _unit(np.cross(n, ref))
+    e2 = np.cross(n, e1)
+    AtA = np.zeros((S, 3, 3))
+    Atb = np.zeros((S, 3))
+    for k in (0, 1):
+        for t in (0, 1):
+            s = edges.end_sector[:, k, t]
+            o = edges.end_sector[:, 1 - k, t]
+            dx = V[edges.ends[:, 1 - k]] - V[edges.ends[:, k]]
+            w = 1.0 / np.maximum(np.einsum("ij,ij->i", dx, dx), 1e-300)
+            no = np.where((np.einsum("ij,ij->i", n[o], n[s]) < 0)[:, None], -n[o], n[o])
+            dn = no - n[s]
+            x1, x2 = np.einsum("ij,ij->i", dx, e1[s]), np.einsum("ij,ij->i", dx, e2[s])
+            y1, y2 = np.einsum("ij,ij->i", dn, e1[s]), np.einsum("ij,ij->i", dn, e2[s])
+            zero = np.zeros_like(x1)
+            for row, rhs in ((np.stack([x1, x2, zero], 1), -y1), (np.stack([zero, x1, x2], 1), -y2)):
+                for a in range(3):
+                    Atb[:, a] += np.bincount(s, weights=w * row[:, a] * rhs, minlength=S)
+                    for b in range(3):
+                        AtA[:, a, b] += np.bincount(s, weights=w * row[:, a] * row[:, b], minlength=S)
+    scale = np.trace(AtA, axis1=1, axis2=2)[:, None, None]
+    abc = np.linalg.solve(AtA + 1e-6 * np.maximum(scale, 1e-300) * np.eye(3)[None], Atb[..., None])[..., 0]
+    E = np.stack([e1, e2], axis=2)                                      # (S, 3, 2)
+    M2 = np.stack([abc[:, [0, 1]], abc[:, [1, 2]]], axis=1)            # (S, 2, 2)
+    M = np.einsum("sij,sjk,slk->sil", E, M2, E)
+    return np.where(np.isfinite(M), M, 0.0)
+
+
+def _corner_pairs(edges: MeshEdges, grids, pairs) -> np.ndarray:
+    """(j,) bool: the joins pairs (j, 2) int (edge-end slots) that would join two sides of one patch at its corner.
+
+    A curve running smoothly through a patch's corner along both its sides
+    leaves the face two parallel tangents there: no normal, a fold.  (It is
+    claimed by a neighbour whose grid line runs straight through that vertex.)
+    """
+    slots = []
+    for g, periodic in grids:
+        g = np.asarray(g, dtype=np.int64)
+        if periodic[0] or periodic[1]:
+            continue
+        for v, a, b in ((g[0, 0], g[1, 0], g[0, 1]), (g[-1, 0], g[-2, 0], g[-1, 1]),
+                        (g[-1, -1], g[-2, -1], g[-1, -2]), (g[0, -1], g[1, -1], g[0, -2])):
+            slots.append((v, a, b))
+    if not slots or not len(pairs):
+        return np.zeros(len(pairs), bool)
+    v, a, b = np.asarray(slots, dtype=np.int64).T
+    e1 = edges.lookup(v, a)
+    e2 = edges.lookup(v, b)
+    s1 = 2 * e1 + edges.end_of(e1, v)
+    s2 = 2 * e2 + edges.end_of(e2, v)
+    n = 2 * len(edges.keys)
+    bad = np.concatenate([np.minimum(s1, s2) * n + np.maximum(s1, s2)])
+    key = np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1])
+    return np.isin(key, bad)
+
+
+def _chain_directions(edges: MeshEdges, V):
+    """(vertices (q,) int, unit tangents (q, 3)) where a curve runs through a vertex with mirrored
+    handles (a C1 or C2 join), one per such vertex (the first slot found)."""
+    slots = np.flatnonzero((edges.partner >= 0).ravel() & ~edges.straight.repeat(2))
+    if not len(slots):
+        return np.zeros(0, np.int64), np.zeros((0, 3))
+    e, k = slots // 2, slots % 2
+    v = edges.ends[e, k]
+    t = _unit(edges.inner[e, k] - V[v])
+    _, first = np.unique(v, return_index=True)
+    return v[first], t[first]
+
+
+def _turned_normals(edges: MeshEdges, V, sector_normal):
+    """The sector normals (S, 3), those at vertices a curve runs through turned square to its tangent."""
+    out = sector_normal.copy()
+    cv, ct = _chain_directions(edges, V)
+    if not len(cv):
+        return out
+    at = np.full(edges.n_vertices, -1, np.int64)
+    at[cv] = np.arange(len(cv))
+    idx = at[edges.sector_vertex]
+    sel = np.flatnonzero(idx >= 0)
+    n = sector_normal[sel]
+    t = ct[idx[sel]]
+    turned = _unit(n - np.einsum("ij,ij->i", n, t)[:, None] * t)
+    out[sel] = np.where((np.linalg.norm(turned, axis=1) > 0)[:, None], turned, n)
+    return out
+
+
+def _free_slots_at_chains(edges: MeshEdges):
+    """(q,) int edge-end slots (2 e + end) of curved edges without a partner, at vertices a chain runs through."""
+    through = np.zeros(edges.n_vertices, bool)
+    slots = (edges.partner >= 0).ravel() & ~edges.straight.repeat(2)
+    through[edges.ends.ravel()[slots]] = True
+    free = np.flatnonzero((edges.partner < 0).ravel() & ~edges.straight.repeat(2) & through[edges.ends.ravel()])
+    return free
 
 
 def _smooth_chains(edges: MeshEdges, V) -> None:

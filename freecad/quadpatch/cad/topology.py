@@ -24,11 +24,12 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from ..core.model import Decomposition, MeshError
-from .breptext import TOL, BrepText, pole_quantum
+from .breptext import TOL, BrepText, pole_quantum, round_to
 from .netround import coarse_quantum, round_net
 from .netround import prepare as prepare_netround
 from .edgecurves import MeshEdges, build_mesh_edges
 from .patchsurface import SurfaceNet, net_flux_volume, patch_nets
+from .trisurface import triangle_nets
 from .splines import bezier_to_bspline_lines, blossom_tables, groups
 
 
@@ -69,7 +70,8 @@ class Assembly:
     def text(self) -> str:
         """OpenCASCADE's BRep text of the shape (made once, on first use)."""
         if self._text is None:
-            self._text = self.brep.text(self.root)
+            text = self.brep.text(self.root)
+            self._text = _degenerate_marked(text, self.brep, self.marker_curve) if self.marker_curve else text
         return self._text
 
 
@@ -559,6 +561,7 @@ class _Sides:
     face : (s,) int, the face of each side
     origin, step : (s, 2) int, a patch side's (u, v) start and direction (0 for triangles)
     n_patch_sides : int, the sides before the triangles'
+    uv_triangles : (k,) bool per triangle face, or None: those are curved nets whose sides are (u, v) lines too
     is_break : (n,) bool, the vertices where the boundary network is cut
         (face corners and vertices where it branches)
     """
@@ -572,10 +575,20 @@ class _Sides:
     step: np.ndarray
     n_patch_sides: int
     is_break: np.ndarray
+    uv_triangles: Optional[np.ndarray] = None
 
 
-def _sides(faces: _Faces, edges: MeshEdges, nv: int) -> _Sides:
-    """The face sides in flat arrays, and the break vertices they are cut at."""
+#: (u, v) start and direction of a curved triangle face's sides A -> B, B -> C, C -> A on its
+#: net (trisurface: v = 0 is A to B, u = 1 is B to C, u = 0 is A to C, v = 1 collapsed onto C).
+TRIANGLE_SIDES = (((0, 0), (1, 0)), ((1, 0), (0, 1)), ((0, 1), (0, -1)))
+
+
+def _sides(faces: _Faces, edges: MeshEdges, nv: int, curved_triangles=None) -> _Sides:
+    """The face sides in flat arrays, and the break vertices they are cut at.
+
+    curved_triangles: (k,) bool or None, the triangle faces whose sides get
+    their (u, v) start and direction on their curved nets (TRIANGLE_SIDES), like patch sides.
+    """
     side_seqs, side_o, side_d, corners = [], [], [], []
     for p in faces.patches:
         g = np.asarray(p.grid, dtype=np.int64)
@@ -588,6 +601,10 @@ def _sides(faces: _Faces, edges: MeshEdges, nv: int) -> _Sides:
     n_p, k = faces.n_patches, len(faces.tri_faces)
     side_face = np.concatenate([np.repeat(np.arange(n_p), 4), np.repeat(np.arange(n_p, faces.count), 3)]).astype(np.int64)
     pad = np.zeros((3 * k, 2), np.int64)
+    pad_o, pad_d = pad, pad
+    if curved_triangles is not None:
+        pad_o = np.tile(np.array([o for o, _ in TRIANGLE_SIDES], dtype=np.int64), (k, 1))
+        pad_d = np.tile(np.array([d for _, d in TRIANGLE_SIDES], dtype=np.int64), (k, 1))
     lens = np.array([len(q) - 1 for q in side_seqs] + [1] * (3 * k), dtype=np.int64)
     flat_a = np.concatenate([q[:-1] for q in side_seqs] + [tri_v.ravel()]).astype(np.int64)
     flat_b = np.concatenate([q[1:] for q in side_seqs] + [tri_v[:, [1, 2, 0]].ravel()]).astype(np.int64)
@@ -598,9 +615,9 @@ def _sides(faces: _Faces, edges: MeshEdges, nv: int) -> _Sides:
     is_break[tri_v.ravel()] = True
     return _Sides(flat_a=flat_a, flat_b=flat_b, flat_e=flat_e,
                   starts=np.concatenate([[0], np.cumsum(lens)]).astype(np.int64), face=side_face,
-                  origin=np.concatenate([np.asarray(side_o, dtype=np.int64).reshape(-1, 2), pad]),
-                  step=np.concatenate([np.asarray(side_d, dtype=np.int64).reshape(-1, 2), pad]),
-                  n_patch_sides=len(side_seqs), is_break=is_break)
+                  origin=np.concatenate([np.asarray(side_o, dtype=np.int64).reshape(-1, 2), pad_o]),
+                  step=np.concatenate([np.asarray(side_d, dtype=np.int64).reshape(-1, 2), pad_d]),
+                  n_patch_sides=len(side_seqs), is_break=is_break, uv_triangles=curved_triangles)
 
 
 @dataclass
@@ -648,6 +665,8 @@ def _segments(sides: _Sides, faces: _Faces, part: _Part, n_edges: int) -> _Segme
     n_ps = sides.n_patch_sides
     p_face = sides.face[p_side]
     p_tri = p_side >= n_ps
+    if sides.uv_triangles is not None and len(sides.uv_triangles):
+        p_tri &= ~np.repeat(sides.uv_triangles, 3)[np.maximum(p_side - n_ps, 0)]
     sel = np.where(p_same, p_s0, p_s1)
     p_o = sides.origin[p_side] + sel[:, None] * sides.step[p_side]
     p_d = np.where(p_same[:, None], 1, -1) * sides.step[p_side]
@@ -728,7 +747,53 @@ def _write_patch_surfaces(bt: BrepText, nets: List[SurfaceNet], faces: _Faces, V
     return surfaces
 
 
-def _write_triangle_surfaces(bt: BrepText, faces: _Faces, V, diag: float):
+def _flat_triangles(faces: _Faces, edges: MeshEdges, part: _Part) -> np.ndarray:
+    """(k,) bool: the triangle faces that stay planar faces: straight sides, and the tangent plane
+    at each corner their own plane (a flat region, where a plane is G1 to its neighbours)."""
+    t = faces.tri_faces
+    c = faces.tri_corners
+    straight = edges.linear[edges.lookup(c, c[:, [1, 2, 0]])].all(axis=1)
+    n = part.normals[t] / np.maximum(np.linalg.norm(part.normals[t], axis=1, keepdims=True), 1e-300)
+    corner_n = edges.sector_normal[edges.corner_sector[t]]                     # (k, 3, 3)
+    return straight & (np.linalg.norm(np.cross(corner_n, n[:, None]), axis=2) < 1e-9).all(axis=1)
+
+
+def _curved_triangle_nets(faces: _Faces, edges: MeshEdges, V, curved) -> List[Optional[SurfaceNet]]:
+    """The Bezier net (trisurface) of every triangle face marked in curved (k,) bool, None for the others.
+
+    faces.tri_corners of those is turned (same orientation) to the corner order each net uses.
+    """
+    out: List[Optional[SurfaceNet]] = [None] * len(faces.tri_faces)
+    idx = np.flatnonzero(curved)
+    if not len(idx):
+        return out
+    P, faces.tri_corners[idx] = triangle_nets(faces.tri_corners[idx], edges.corner_sector[faces.tri_faces[idx]], V,
+                                              edges)
+    for k, p in zip(idx.tolist(), P):
+        out[k] = SurfaceNet(degree=3, poles=p, umults=[4, 4], vmults=[4, 4], uknots=[0.0, 1.0], vknots=[0.0, 1.0],
+                            uperiodic=False, vperiodic=False)
+    return out
+
+
+def _write_curved_triangle_surfaces(bt: BrepText, tri_nets: List[Optional[SurfaceNet]], coarse: float) -> dict:
+    """Each triangle net rounded (sides to bt.quantum, as the edge curves are; the four inner poles,
+    which no vertex rests on, to coarse) and written; ``tri_nets`` is changed in place.
+
+    Returns {triangle face: surface handle} of those with a net.
+    """
+    surfaces = {}
+    for k, net in enumerate(tri_nets):
+        if net is None:
+            continue
+        P = bt.rounded(net.poles)
+        if coarse > 0:
+            P[1:3, 1:3] = round_to(net.poles[1:3, 1:3], coarse)
+        tri_nets[k] = net = SurfaceNet(net.degree, P, net.umults, net.vmults, net.uknots, net.vknots, False, False)
+        surfaces[k] = bt.bspline_surface(net)
+    return surfaces
+
+
+def _write_triangle_surfaces(bt: BrepText, faces: _Faces, V, diag: float, which=None):
     """The surface of each triangle face, and its (u, v) parametrisation (None without triangles).
 
     A plane with its origin at the first corner and x along the first side.
@@ -737,25 +802,32 @@ def _write_triangle_surfaces(bt: BrepText, faces: _Faces, V, diag: float):
     checks (absolute, Precision::PConfusion) misjudge their wires.  There each
     triangle lies on the flat degree-1 B-spline a + u (b - a) + v (c - a),
     whose (u, v) triangle is (0,0) (1,0) (0,1) at any scale.
+    which: (k,) bool, the triangle faces to write (default all); the surfaces
+    list holds None for the others, the parametrisation covers all.
     """
     tri_v = faces.tri_corners
     if not len(tri_v):
         return [], None
+    which = np.ones(len(tri_v), bool) if which is None else np.asarray(which, bool)
     a, b, c = V[tri_v[:, 0]], V[tri_v[:, 1]], V[tri_v[:, 2]]
     X = b - a
     X /= np.linalg.norm(X, axis=1)[:, None]
     N = np.cross(b - a, c - a)
     N /= np.linalg.norm(N, axis=1)[:, None]
     Y = np.cross(N, X)
+    surfaces: List[Optional[int]] = [None] * len(tri_v)
     if diag >= TINY_PART:
-        first = bt.planes_many(a, N, X, Y)
-        return list(range(first, first + len(tri_v))), _TrianglePlanes(a, X, Y)
-    surfaces = []
-    for k in range(len(tri_v)):
+        idx = np.flatnonzero(which)
+        if len(idx):
+            first = bt.planes_many(a[idx], N[idx], X[idx], Y[idx])
+            for i, k in enumerate(idx.tolist()):
+                surfaces[k] = first + i
+        return surfaces, _TrianglePlanes(a, X, Y)
+    for k in np.flatnonzero(which).tolist():
         P = bt.rounded(np.array([[a[k], c[k]], [b[k], b[k] + c[k] - a[k]]]))
-        surfaces.append(bt.bspline_surface(SurfaceNet(
+        surfaces[k] = bt.bspline_surface(SurfaceNet(
             degree=1, poles=P, umults=[2, 2], vmults=[2, 2], uknots=[0.0, 1.0], vknots=[0.0, 1.0],
-            uperiodic=False, vperiodic=False)))
+            uperiodic=False, vperiodic=False))
     # (u, v) of a point in the triangle's plane: the rows of M's pseudo-inverse
     inv = np.linalg.pinv(np.stack([b - a, c - a], axis=2))     # (K, 2, 3)
     return surfaces, _TrianglePlanes(a, inv[:, 0, :], inv[:, 1, :])
@@ -924,25 +996,59 @@ class _Writer:
                 use_edge[seg][k] = handle
         return use_edge
 
-    def faces(self, use_edge: List[list]) -> list:
-        """Every face written with its wire; returns the face handles."""
+    def faces(self, use_edge: List[list], collapsed=None) -> list:
+        """Every face written with its wire; returns the face handles.
+
+        collapsed: {face: BRep edge} for the curved triangle faces, whose
+        collapsed side (a degenerated edge) follows their second side.
+        """
         out = []
         for f, fuses in enumerate(self.segs.face_uses):
-            w = self.bt.wire([(use_edge[seg][k], same) for seg, same, k in fuses])
-            out.append(self.bt.face(self.surfaces[f], w))
+            items = [(use_edge[seg][k], same) for seg, same, k in fuses]
+            if collapsed and f in collapsed:
+                items.insert(2, (collapsed[f], True))
+            out.append(self.bt.face(self.surfaces[f], self.bt.wire(items)))
+        return out
+
+    def collapsed_edges(self, vertex_handles: list, marker_curve: int, curved_faces) -> Dict[int, tuple]:
+        """The degenerated edge of every curved triangle face at its corner C: (u, v) from (1, 1) to (0, 1).
+
+        Written as edges on ``marker_curve`` (a curve no other edge uses), which
+        :func:`_degenerate_marked` turns into degenerated edges (no 3D curve).
+        """
+        out = {}
+        for f in np.asarray(curved_faces).tolist():
+            seg, same, _ = self.segs.face_uses[f][1]          # side B -> C: its end at C
+            vc = vertex_handles[2 * seg + (1 if same else 0)]
+            pc = self.bt.line2d((1.0, 1.0), (-1.0, 0.0))
+            out[f] = self.bt.edge(marker_curve, 0.0, 1.0, vc, vc, [(pc, self.surfaces[f])])
         return out
 
 
+def _degenerate_marked(text: str, bt: BrepText, marker_curve: int) -> str:
+    """The BRep text with every edge on marker_curve made a degenerated edge (flag set, 3D curve dropped).
+
+    BrepText writes every edge with a 3D curve; a collapsed side has none in
+    OpenCASCADE's model (BRep_Tool::Degenerated), and a face without it is
+    refused by BRepCheck as an open wire.
+    """
+    plain = f"Ed\n {bt.tol!r} 1 1 0\n1  {marker_curve} 0 0.0 1.0\n"
+    return text.replace(plain, f"Ed\n {bt.tol!r} 1 1 1\n")
+
+
 def _enclosed_volume(faces_of_comp, face_fwd, nets, faces: _Faces, part: _Part) -> float:
-    """Signed volume enclosed by a closed component's faces (about the part's centre), exact per cell."""
+    """Signed volume enclosed by a closed component's faces (about the part's centre), exact per cell.
+
+    nets: the surface net of every face (the patches, then the triangle
+    faces), None for a planar triangle.
+    """
     enclosed = 0.0
-    n_p = faces.n_patches
     for f in faces_of_comp:
         sign = 1.0 if face_fwd[f] else -1.0
-        if f < n_p:
+        if nets[f] is not None:
             enclosed += sign * net_flux_volume(nets[f], origin=part.centre)
         else:
-            t = faces.tri_faces[f - n_p]
+            t = faces.tri_faces[f - faces.n_patches]
             enclosed += sign * _signed_volume(part.centred, part.triangles[t][None, :])
     return enclosed
 
@@ -971,24 +1077,29 @@ def _write_components(bt: BrepText, comp_faces, comp_closed, face_handle, face_f
 
 
 def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
-             handle_scale: float = 1.0) -> Assembly:
+             handle_scale: float = 1.0, curved_triangles: bool = True) -> Assembly:
     """Decide the faces, edges and vertices of the result and write them as BRep text.
 
     The steps: the faces (patches, non-degenerate leftover triangles), their
     sides cut into segments, the faces oriented (first from the triangles,
     then agreeing across every shared edge) and joined into components, and
     the BRep text written: surfaces, curves, vertices, edges, faces, shells.
+    curved_triangles (degree 3): the leftover triangles are curved faces
+    (trisurface) joined tangentially to their neighbours; else planar faces.
     """
     _check(dec, degree)
     part = _part(dec)
     V = part.vertices
     leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
-    edges = build_mesh_edges(V, part.triangles, straight_triangles=leftover, degree=degree,
+    curved = degree == 3 and curved_triangles
+    edges = build_mesh_edges(V, part.triangles, straight_triangles=None if curved else leftover, degree=degree,
                              grids=[(p.grid, p.periodic) for p in dec.patches], handle_scale=handle_scale)
     nets = patch_nets([p.grid for p in dec.patches], V, edges, degree, [p.periodic for p in dec.patches],
                       scale=handle_scale)
     faces = _faces(dec, part, leftover, keep_triangles)
-    segs = _segments(_sides(faces, edges, len(V)), faces, part, len(edges.keys))
+    bent = ~_flat_triangles(faces, edges, part) if curved else np.zeros(len(faces.tri_faces), bool)
+    tri_nets = _curved_triangle_nets(faces, edges, V, bent)
+    segs = _segments(_sides(faces, edges, len(V), bent if curved else None), faces, part, len(edges.keys))
     face_fwd, face_tri_volume = _triangle_orientation(faces, part)
     tri_guess = face_fwd.copy()
     _propagate_orientation(face_fwd, segs.uses, segs.split)
@@ -998,17 +1109,25 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     bt = BrepText(tol=tol, quantum=pole_quantum(part.diagonal, tol) if degree == 3 else 0.0)
     coarse = coarse_quantum(part.diagonal, bt.quantum)
     surfaces = _write_patch_surfaces(bt, nets, faces, V, coarse)
-    tri_surfaces, planes = _write_triangle_surfaces(bt, faces, V, part.diagonal)
+    tri_surfaces, planes = _write_triangle_surfaces(bt, faces, V, part.diagonal, ~bent)
+    for k, handle in _write_curved_triangle_surfaces(bt, tri_nets, coarse).items():
+        tri_surfaces[k] = handle
     curves = _segment_curves(segs, edges, V, degree)
     curves.first = bt.bspline_curves_many(
         curves.degrees, np.concatenate(curves.poles) if segs.count else np.zeros((0, 3)),
         [len(p) for p in curves.poles], curves.mults)
     writer = _Writer(bt, segs, curves, surfaces + tri_surfaces, planes, faces.n_patches)
-    use_edge = writer.edges(_write_vertices(bt, segs, V))
-    face_handle = writer.faces(use_edge)
+    vertex_handles = _write_vertices(bt, segs, V)
+    use_edge = writer.edges(vertex_handles)
+    marker = 0
+    collapsed = None
+    if bent.any():
+        marker = bt.bspline_curves_many([1], np.zeros((2, 3)), [2], [[2, 2]])
+        collapsed = writer.collapsed_edges(vertex_handles, marker, faces.n_patches + np.flatnonzero(bent))
+    face_handle = writer.faces(use_edge, collapsed)
     root, comps, total_volume = _write_components(bt, comp_faces, comp_closed, face_handle, face_fwd,
-                                                  face_tri_volume, nets, faces, part)
-    return _assembly((bt, root, 0), faces, comp_faces, comps, counts, nets, edges, segs.count,
+                                                  face_tri_volume, list(nets) + tri_nets, faces, part)
+    return _assembly((bt, root, marker), faces, comp_faces, comps, counts, nets, edges, segs.count,
                      reoriented=int(np.count_nonzero(face_fwd != tri_guess)), diag=part.diagonal,
                      volume=total_volume, quantum=bt.quantum, coarse=coarse)
 
