@@ -6,8 +6,9 @@ three or four big patches meet.  Growing them again in another order finds
 nothing (tried: every local regrow order, seed look-ahead, LNS windows), but
 the zones are small, so here each one is solved *exactly*: every rectangle
 the zone holds is listed (growing from each of its quads by the same best-row
-rule as growth.py) and a branch and bound picks the disjoint set of least
-cost, where a patch costs 1 and a leftover triangle costs ``leftover_price``.
+rule as growth.py; zonerects.py, which makes a patch only of the rectangles
+picked) and a branch and bound picks the disjoint set of least cost, where a
+patch costs 1 and a leftover triangle costs ``leftover_price``.
 The greedy result is the first incumbent, so a zone only ever gets cheaper.
 At prices above 1/2, augmenting paths through 1xk strips then take in
 leftover triangles, and strips that meet end to end are joined (augment.py).
@@ -29,10 +30,10 @@ from ..parameters import BY_NAME
 from ..quality import Candidates
 from ..topology import Topology
 from .augment import augment, merge_strips
-from .growth import BLOCKED, BOTTOM, LEFT, RIGHT, TOP, add_row, grow_all, seed_patch, side_row
+from .growth import grow_all
 from .state import GrowthState, Growing
+from .zonerects import ZoneRect, zone_rectangles
 
-SIDES = (TOP, RIGHT, BOTTOM, LEFT)
 # Price of one leftover triangle, in patches.  1 = fewest CAD faces; the
 # default (between 1/4 and 1/2) drops 1x1 patches but keeps 1x2 ones, which
 # gives the fewest patches.  Declared with the other parameters.
@@ -48,56 +49,14 @@ ZONE_RECTANGLES = 3000
 ZONE_NODES = 2000
 
 
-# ---------------------------------------------------------------------------- growth
-
-def _children(state: GrowthState, p: Growing, pkey: int, rows, bit, known):
-    """(child, key, rows) for p grown by one best row on each side that can
-    take one, skipping children whose triangle set (key) is already known.
-    rows is p's row cache (see growth.side_row); a child inherits the row of
-    the side opposite the one it grew on, whose vertices it keeps; bit maps
-    the zone's triangles to their bits in the keys.  p's triangles are free
-    on entry and on return."""
-    used = state.used
-    tris = p.tris()
-    for t in tris:
-        used[t] = 1
-    verts = set().union(*p.grid)
-    per0, per1 = p.periodic
-    gots = []
-    for side in ((() if per1 else (RIGHT, LEFT)) if per0 else ((TOP, BOTTOM) if per1 else SIDES)):
-        if rows[side] is not BLOCKED:
-            got = side_row(state, p, side, verts, rows)
-            if got is not None:
-                gots.append((side, got))
-    for t in tris:
-        used[t] = 0
-    out = []
-    for side, got in gots:
-        key = pkey
-        for c in got[2]:
-            key |= bit[c[2]] | bit[c[3]]
-        if key in known:
-            continue
-        q = p.copy()
-        add_row(state, q, side, got[1], got[2], got[3])
-        inherit = [None] * 4
-        inherit[(side + 2) % 4] = rows[(side + 2) % 4]
-        # A side where no row fits still has none with one more edge and more
-        # triangles used (its failing cells, or run of cells, are still there).
-        if rows[(side + 1) % 4] is BLOCKED:
-            inherit[(side + 1) % 4] = BLOCKED
-        if rows[(side + 3) % 4] is BLOCKED:
-            inherit[(side + 3) % 4] = BLOCKED
-        out.append((q, key, inherit))
-    return out
-
-
 # ---------------------------------------------------------------------------- packing
 
 class _BranchAndBound:
     """The search of :func:`best_packing`: a method, not a recursive closure,
     so that it leaves no reference cycle (decompose() runs with the
     collector paused)."""
+
+    __slots__ = ("opts", "bound", "full", "best_val", "best_set", "node_cap", "nodes")
 
     def __init__(self, opts, bound, full, incumbent, node_cap):
         self.opts = opts            # opts[i]: (rect, value, index) of the rects whose lowest triangle is bit i, best first
@@ -177,38 +136,6 @@ def _zone(state: GrowthState, t0: int, seen: bytearray) -> list:
     return comp
 
 
-def _zone_rectangles(state: GrowthState, comp: list, bit: dict):
-    """Every rectangle of free triangles in the zone comp, keyed by its
-    triangles' bits: grown from each of the zone's candidate quads (a
-    triangle's best first) by best rows.  None when there are more than
-    ZONE_RECTANGLES."""
-    used = state.used
-    T0, T1, corners = state.first, state.second, state.corners
-    RANK = state.ranks()
-    rects = {}
-    frontier = []
-    for t in comp:
-        r0, r1, r2 = RANK[3 * t], RANK[3 * t + 1], RANK[3 * t + 2]
-        for r in sorted((r0, r1, r2)):     # the triangle's candidates, best first
-            if r < 0:
-                continue
-            a, b = T0[r], T1[r]         # a candidate of t's: t is a or b
-            if not used[a] and not used[b]:
-                key = bit[a] | bit[b]
-                if key not in rects:
-                    p = seed_patch(state, a, b, corners[4 * r:4 * r + 4], take=False)
-                    rects[key] = p
-                    frontier.append((p, key, [None] * 4))
-    while frontier:
-        for q, key, rows in _children(state, *frontier.pop(), bit, rects):
-            if key not in rects:
-                rects[key] = q
-                frontier.append((q, key, rows))
-                if len(rects) > ZONE_RECTANGLES:
-                    return None
-    return rects
-
-
 def _pack_zone(state: GrowthState, comp: list, orig: List[Growing], price: float, st: dict) -> List[Growing]:
     """The patches that replace orig, the released patches of the zone comp:
     the cheapest packing of the zone's rectangles, or orig's own patches
@@ -231,12 +158,14 @@ def _pack_zone(state: GrowthState, comp: list, orig: List[Growing], price: float
             key |= bit[t]
         return key
 
-    rects = _zone_rectangles(state, comp, bit)
+    rects = zone_rectangles(state, comp, bit, ZONE_RECTANGLES)
     if rects is None:
         st["capped"] += 1
         return [p for p in orig if worth(p)]
     for p in orig:              # the greedy packing must be expressible
-        rects.setdefault(key_of(p), p)
+        key = key_of(p)
+        if key not in rects:
+            rects[key] = ZoneRect.given(key, p)
     keys = [k for k in rects if price * k.bit_count() > 1]
     values = [price * k.bit_count() - 1.0 for k in keys]
     index = {k: i for i, k in enumerate(keys)}
@@ -246,7 +175,7 @@ def _pack_zone(state: GrowthState, comp: list, orig: List[Growing], price: float
         st["capped"] += 1
     if sorted(chosen) != sorted(inc):
         st["improved"] += 1
-    return [rects[keys[i]] for i in chosen]
+    return [rects[keys[i]].growing(state) for i in chosen]
 
 
 def repack_zones(state: GrowthState, grown: List[Growing], price=LEFTOVER_PRICE,
