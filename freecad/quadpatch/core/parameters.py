@@ -217,8 +217,9 @@ PARAMETERS: Tuple[Parameter, ...] = (
                f"(bicubic, smooth as the surfaces of {PAPER})."),
     _p(name="keep_triangles", kind="bool", default=True, label="Keep leftover triangles as faces",
        flag="--no-triangles", prop="KeepTriangles", group="surfaces", layer="cad", commands=("convert",),
-       tooltip="Keep the leftover triangles as planar faces so that the shape stays closed, as "
-               f"{PAPER} does; off, only the patches' surfaces are built."),
+       tooltip="Keep the leftover triangles as faces so that the shape stays closed, as "
+               f"{PAPER} does (flat ones as planes, curved ones as bicubic faces joined smoothly to their "
+               "neighbours); off, only the patches' surfaces are built."),
 )
 
 BY_NAME = {p.name: p for p in PARAMETERS}
@@ -240,17 +241,16 @@ def cli_help(p: Parameter) -> str:
 
 def markdown_table() -> str:
     """The README's parameter table (between its ``<!-- parameters -->`` markers)."""
-    rows = ["| Parameter | Option | Property | Default | Valid values | Method | What it does |",
-            "|---|---|---|---|---|---|---|"]
+    rows = ["| Parameter | Option | Property | Default | Valid values | What it does |",
+            "|---|---|---|---|---|---|"]
     for p in PARAMETERS:
         unit = "" if p.unit in ("", "rad") else f" {p.unit}"
         default = p.shown(p.default) + unit
         if p.kind == "angle":
             default += f" ({p.to_property(p.default):g}°)"
         valid = "True, False" if p.kind == "bool" else p.range_words() + ("" if p.kind != "angle" else " (radians)")
-        method = "both" if p.method == "both" else p.method
-        rows.append(f"| `{p.name}` | `{p.flag}` | `{p.prop}` | {default} | {valid} | {method} | "
-                    f"**{p.label}** ({p.group}). {p.tooltip} |")
+        rows.append(f"| `{p.name}` | `{p.flag}` | `{p.prop}` | {default} | {valid} | "
+                    f"**{p.label}**. {p.tooltip.replace(PAPER, 'the paper')} |")
     return "\n".join(rows) + "\n"
 
 
