@@ -27,7 +27,6 @@ PALETTE = (
 )
 #: Colour of a leftover triangle: neutral light grey, not a patch colour.
 LEFTOVER = (0.80, 0.80, 0.78)
-LEFTOVER_GREEN = LEFTOVER      # the former name, still read by cad/render.py
 #: What the colours mean, for a legend or the status bar.
 LEGEND = ("QuadPatch colours: each patch one colour, touching patches different colours; "
           "light grey: leftover triangles (planar faces)")
@@ -56,6 +55,24 @@ def colour_indices(neighbours):
         chosen.append(best)
         used[best] += 1
     return chosen
+
+
+def patch_neighbours(patches):
+    """Per patch, the sorted indices of the patches sharing a grid border vertex with it.
+
+    ``patches``: objects with a ``grid`` (m+1, n+1) of vertex indices (core.model.Patch).
+    """
+    owners = {}
+    for k, p in enumerate(patches):
+        g = p.grid.tolist()
+        border = set(g[0]) | set(g[-1]) | {row[0] for row in g} | {row[-1] for row in g}
+        for v in border:
+            owners.setdefault(v, set()).add(k)
+    near = [set() for _ in patches]
+    for ks in owners.values():
+        for k in ks:
+            near[k] |= ks
+    return [sorted(n - {k}) for k, n in enumerate(near)]
 
 
 def face_rgb(face_patch, colour_of_patch=None):

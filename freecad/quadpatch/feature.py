@@ -471,7 +471,7 @@ def build(obj):
 def _extra_results(dec, face_patch, face_triangle):
     """The EXTRA_RESULTS lists of a decomposition and its shape's face_patch and face_triangle (len(faces),)."""
     import numpy as np
-    from .colours import colour_indices
+    from .colours import colour_indices, patch_neighbours
     grid = [int(n) for p in dec.patches for n in p.shape]
     triangle_patch = np.full(len(dec.triangles), -1, dtype=np.int64)
     for k, p in enumerate(dec.patches):
@@ -479,22 +479,6 @@ def _extra_results(dec, face_patch, face_triangle):
     return {"FacePatch": face_patch, "PatchGrid": grid, "TrianglePatch": triangle_patch.tolist(),
             "FaceTriangle": list(face_triangle),
             "PatchColour": colour_indices(patch_neighbours(dec.patches))}
-
-
-def patch_neighbours(patches):
-    """Per patch, the sorted indices of the patches sharing a grid border vertex with it."""
-    import numpy as np
-    owners = {}
-    for k, p in enumerate(patches):
-        g = p.grid
-        border = np.unique(np.concatenate([g[0], g[-1], g[:, 0], g[:, -1]]))
-        for v in border.tolist():
-            owners.setdefault(v, set()).add(k)
-    near = [set() for _ in patches]
-    for ks in owners.values():
-        for k in ks:
-            near[k] |= ks
-    return [sorted(n - {k}) for k, n in enumerate(near)]
 
 
 def _checked_source(source):

@@ -131,7 +131,7 @@ def _write_step_records(asm, mesh_path, path):
         f.write(step_text(asm.brep, asm.root, name=name, marker_curve=asm.marker_curve))
 
 
-def _stage_cad_files(out, result, mesh_path, paths, tell, seconds):
+def _stage_cad_files(out, result, mesh_path, paths, tell, seconds, colour_of_patch=None):
     """Stage the STEP, IGES and PNG outputs (those asked for); returns {"step": bytes, "iges": bytes}."""
     shape = result.shape
     sizes = {"step": _staged(out, tell, seconds, "step", paths["step"],
@@ -147,8 +147,8 @@ def _stage_cad_files(out, result, mesh_path, paths, tell, seconds):
         if paths.get(stage):
             from .render import render_png
             _staged(out, tell, seconds, stage, paths[stage],
-                    lambda p, style=style: render_png(shape, result.face_patch, p, view=view, up=up, style=style),
-                    ".png")
+                    lambda p, style=style: render_png(shape, result.face_patch, p, view=view, up=up, style=style,
+                                                      colour_of_patch=colour_of_patch), ".png")
     return sizes
 
 
@@ -226,7 +226,9 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
     opencascade = bool(full_check or iges_path or png_path or zebra_path)
     dec, result = _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade)
     with Outputs() as out:
-        sizes = _stage_cad_files(out, result, mesh_path, paths, tell, seconds)
+        from ..colours import colour_indices, patch_neighbours   # the 3D view's colours, in the PNG too
+        sizes = _stage_cad_files(out, result, mesh_path, paths, tell, seconds,
+                                 colour_indices(patch_neighbours(dec.patches)))
         report = _report(dec, result, mesh_path, paths, sizes, keep_triangles)
         seconds["total"] = time.perf_counter() - t_all
         report["seconds"] = seconds

@@ -21,13 +21,8 @@ import numpy as np
 
 from .. import colours
 
-GREEN = np.array(colours.LEFTOVER_GREEN)
+LEFTOVER = np.array(colours.LEFTOVER)
 BACKGROUND = np.array([1.0, 1.0, 1.0])
-
-
-def patch_colour(k: int) -> np.ndarray:
-    """Patch ``k``'s blue (the one scheme of freecad.quadpatch.colours, also the 3D view's)."""
-    return np.array(colours.patch_colour(k))
 
 
 def _bezier_cells(face, samples):
@@ -237,12 +232,14 @@ STYLES = ("patches", "zebra")
 
 
 def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0, -1.6, 0.9), up=(0.0, 0.0, 1.0),
-               style="patches"):
+               style="patches", colour_of_patch=None):
     """Draw ``shape``: each patch face in its own colour and leftover-triangle faces in theirs, or in zebra style.
 
     face_patch: one entry per ``shape.Faces`` (patch index, or -1 for a
-    triangle), as returned by build_shape.  style: one of STYLES.  The
-    picture is written atomically.
+    triangle), as returned by build_shape.  style: one of STYLES.
+    colour_of_patch: palette index per patch (colours.colour_indices, as the
+    3D view colours them), or None for colours.patch_colour.  The picture is
+    written atomically.
     """
     if style not in STYLES:
         raise ValueError(f"style must be one of {', '.join(STYLES)}, got {style!r}")
@@ -264,7 +261,7 @@ def render_png(shape, face_patch, path, size=(960, 720), samples=None, view=(1.0
         if len(t) == 0:
             continue
         all_tris.append(t)
-        all_cols.append(np.tile(GREEN if p < 0 else patch_colour(int(p)), (len(t), 1)))
+        all_cols.append(np.tile(colours.face_rgb([p], colour_of_patch)[0], (len(t), 1)))
     tris = np.concatenate(all_tris) if all_tris else np.zeros((0, 3, 3))
     cols = np.concatenate(all_cols) if all_cols else np.zeros((0, 3))
     img = rasterise(tris, cols, size=size, view=view, up=up, style=style)
