@@ -23,7 +23,14 @@ def test_every_core_parameter_is_a_params_field_with_its_default_in_order():
     fields = dataclasses.fields(Params)
     assert [f.name for f in fields] == [p.name for p in CORE]
     assert [f.default for f in fields] == [p.default for p in CORE]
-    assert {p.name for p in CAD} == {"degree", "keep_triangles"}
+    # the CAD parameters are keywords of build_shape and run_convert, with the same defaults
+    import inspect
+    from freecad.quadpatch.cad.build import build_shape
+    from freecad.quadpatch.cad.convert import run_convert
+    for fn in (build_shape, run_convert):
+        keywords = inspect.signature(fn).parameters
+        assert all(keywords[p.name].default == p.default for p in CAD), fn.__name__
+    assert {"degree", "keep_triangles", "tangent_seams"} <= {p.name for p in CAD}
 
 
 @pytest.mark.parametrize("p", [p for p in CORE if p.kind in ("angle", "float", "int")], ids=lambda p: p.name)

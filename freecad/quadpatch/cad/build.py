@@ -194,7 +194,7 @@ def _checked_degree(degree):
     return value
 
 
-def _fitted_assembly(decomposition, degree, keep_triangles, fit_volume):
+def _fitted_assembly(decomposition, degree, keep_triangles, fit_volume, tangent_seams=True):
     """(Assembly, handle_scale): the assembly, its handles shortened if a closed solid's volume needs it.
 
     A smooth fit through a coarse mesh's vertices bulges past its flat
@@ -202,7 +202,7 @@ def _fitted_assembly(decomposition, degree, keep_triangles, fit_volume):
     the volume tolerance, the tangent handles are shortened (volume is close
     to linear in their length) until the solid holds the mesh's volume.
     """
-    asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles)
+    asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles, tangent_seams=tangent_seams)
     scale = 1.0
     if fit_volume and degree == 3:
         for _ in range(3):
@@ -210,7 +210,8 @@ def _fitted_assembly(decomposition, degree, keep_triangles, fit_volume):
             if err is None or err <= VOLUME_TOLERANCE:
                 break
             scale = max(0.0, scale * (1.0 - (err - 0.8 * VOLUME_TOLERANCE) / err))
-            asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles, handle_scale=scale)
+            asm = assemble(decomposition, degree=degree, keep_triangles=keep_triangles, handle_scale=scale,
+                           tangent_seams=tangent_seams)
     return asm, scale
 
 
@@ -292,7 +293,7 @@ def _measure_records(report: Dict, asm: Assembly) -> None:
 def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 progress: Optional[Callable[[str, float], None]] = None,
                 check: bool = True, fit_volume: bool = True, memory_guard: bool = True,
-                opencascade: bool = True) -> BuildResult:
+                opencascade: bool = True, tangent_seams: bool = True) -> BuildResult:
     """One face per patch (and per leftover triangle), joined on shared edges.
 
     Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
@@ -308,6 +309,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     mesh's, and shortening the handles to hide that costs smoothness).
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
     which on big meshes cost about as much as the build.
+    ``tangent_seams=False`` skips the tangent-seam fit (see topology.assemble).
     ``opencascade=False`` builds the records only (``shape`` None): no
     OpenCASCADE read, the report's figures from the records
     (:func:`_measure_records`); STEP is then written from the records
@@ -330,7 +332,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     seconds = {}
     t0 = time.perf_counter()
     tell("geometry", 0.0)
-    asm, scale = _fitted_assembly(decomposition, degree, keep_triangles, fit_volume)
+    asm, scale = _fitted_assembly(decomposition, degree, keep_triangles, fit_volume, bool(tangent_seams))
     seconds["geometry"] = time.perf_counter() - t0
     tell("geometry", 1.0)
 

@@ -93,7 +93,8 @@ def _read(mesh_path, tell, seconds):
     return mesh
 
 
-def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade):
+def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade,
+                         tangent_seams=True):
     """(Decomposition, BuildResult) of the mesh file; the seconds of each stage go into ``seconds``.
 
     opencascade: have OpenCASCADE read the shape and check it (needed for IGES
@@ -106,7 +107,8 @@ def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, second
         dec = decompose(mesh.vertices, mesh.triangles, params=params, progress=lambda s, f: tell("decompose " + s, f))
         seconds["decompose"] = time.perf_counter() - t0
         result = build_shape(dec, degree=degree, keep_triangles=keep_triangles, memory_guard=False,
-                             progress=lambda s, f: tell("build " + s, f), opencascade=opencascade)
+                             progress=lambda s, f: tell("build " + s, f), opencascade=opencascade,
+                             tangent_seams=tangent_seams)
     for k, v in result.report["seconds"].items():
         seconds["build_" + k] = v
     result.report["warnings"] = list(mesh.warnings) + list(result.report.get("warnings", []))
@@ -191,7 +193,7 @@ def _report(dec, result, mesh_path, paths, sizes, keep_triangles):
 
 def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=None,
                 params=None, degree=3, keep_triangles=True, progress=None, timings=False, zebra_path=None,
-                full_check=False) -> dict:
+                full_check=False, tangent_seams=True) -> dict:
     """Convert one mesh file; returns the JSON-safe report (also written to ``json_path``).
 
     png_path: a picture of the patches (each its own colour); zebra_path: the
@@ -224,7 +226,8 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
             progress(stage, frac)
 
     opencascade = bool(full_check or iges_path or png_path or zebra_path)
-    dec, result = _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade)
+    dec, result = _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade,
+                                       tangent_seams)
     with Outputs() as out:
         from ..colours import colour_indices, patch_neighbours   # the 3D view's colours, in the PNG too
         sizes = _stage_cad_files(out, result, mesh_path, paths, tell, seconds,

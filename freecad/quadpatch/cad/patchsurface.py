@@ -439,7 +439,7 @@ def _folded(gs, edges: MeshEdges) -> List[bool]:
     return out
 
 
-def _bezier_nets(gs, V, edges: MeshEdges, scale=1.0, fit_both=True):
+def _bezier_nets(gs, V, edges: MeshEdges, scale=1.0, fit_both=True, fit=True):
     """The Bezier nets (3m+1, 3n+1, 3) float of grids gs (m+1, n+1) int, and the continuity at their knots.
 
     All patches at once: the splines along u are solved for every patch with
@@ -455,9 +455,9 @@ def _bezier_nets(gs, V, edges: MeshEdges, scale=1.0, fit_both=True):
     construction on the transposed grids (where they are v sides).
     """
     count = len(gs)
-    folded = _folded(gs, edges)
+    folded = _folded(gs, edges) if fit else [True] * count     # fit=False: every patch keeps the estimates
     u_values = [None] * count
-    if fit_both:
+    if fit_both and fit:
         bez_t, _, _ = _bezier_nets([np.ascontiguousarray(g.T) for g in gs], V, edges, scale, fit_both=False)
         for i, bt in enumerate(bez_t):
             u_values[i] = np.stack([3.0 * (bt[::3, 1] - bt[::3, 0]), 3.0 * (bt[::3, -1] - bt[::3, -2])], axis=1)
@@ -507,14 +507,14 @@ def _bezier_nets(gs, V, edges: MeshEdges, scale=1.0, fit_both=True):
     return bez, cu, cv
 
 
-def _spline_nets(gs, V, edges: MeshEdges, scale=1.0) -> List[SurfaceNet]:
+def _spline_nets(gs, V, edges: MeshEdges, scale=1.0, fit=True) -> List[SurfaceNet]:
     """Degree-3 tensor-product splines through the grids gs with the canonical sides (module docstring).
 
     The Bezier nets of :func:`_bezier_nets`, their knots dropped to the
     multiplicity their continuity allows: along u for every patch with as
     many rows together, then along v.
     """
-    bez, cu, cv = _bezier_nets(gs, V, edges, scale)
+    bez, cu, cv = _bezier_nets(gs, V, edges, scale, fit=fit)
     count = len(gs)
     ms = [g.shape[0] - 1 for g in gs]
     ns = [g.shape[1] - 1 for g in gs]
@@ -552,12 +552,16 @@ def _mults(cells, degree, periodic):
     return [degree + 1] + [degree] * (cells - 1) + [degree + 1]
 
 
-def patch_nets(grids, vertices, edges: MeshEdges, degree=3, periodic=None, scale=1.0) -> List[SurfaceNet]:
+def patch_nets(grids, vertices, edges: MeshEdges, degree=3, periodic=None, scale=1.0,
+               fit=True) -> List[SurfaceNet]:
     """The control nets of many patches (see the module docstring), computed together.
 
     periodic: one (u, v) pair per grid (default: none periodic).
     scale: multiplies the interior derivative estimates (the volume fit's
     handle_scale, so that the interior follows the shortened side handles).
+    fit: fit the derivatives across the sides to the normal fields shared
+    with the neighbours (tangent seams); False keeps the vertex tangent
+    planes but not the fit between them, several times faster.
     Each net is the same, bit for bit, whichever patches it is computed with.
     """
     gs = [np.asarray(g, dtype=np.int64) for g in grids]
@@ -571,7 +575,7 @@ def patch_nets(grids, vertices, edges: MeshEdges, degree=3, periodic=None, scale
         else:
             nets[i] = _cell_net(g, V, edges, degree, per)
     if spline:
-        for i, net in zip(spline, _spline_nets([gs[i] for i in spline], V, edges, scale)):
+        for i, net in zip(spline, _spline_nets([gs[i] for i in spline], V, edges, scale, fit)):
             nets[i] = net
     return nets
 

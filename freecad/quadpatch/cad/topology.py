@@ -1077,7 +1077,7 @@ def _write_components(bt: BrepText, comp_faces, comp_closed, face_handle, face_f
 
 
 def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
-             handle_scale: float = 1.0, curved_triangles: bool = True) -> Assembly:
+             handle_scale: float = 1.0, curved_triangles: bool = True, tangent_seams: bool = True) -> Assembly:
     """Decide the faces, edges and vertices of the result and write them as BRep text.
 
     The steps: the faces (patches, non-degenerate leftover triangles), their
@@ -1086,16 +1086,19 @@ def assemble(dec: Decomposition, degree: int = 3, keep_triangles: bool = True,
     the BRep text written: surfaces, curves, vertices, edges, faces, shells.
     curved_triangles (degree 3): the leftover triangles are curved faces
     (trisurface) joined tangentially to their neighbours; else planar faces.
+    tangent_seams: fit each patch's cross-boundary derivatives to the normal
+    fields it shares with its neighbours, and curve the leftover triangles;
+    False is several times faster, with seams tangent at the vertices only.
     """
     _check(dec, degree)
     part = _part(dec)
     V = part.vertices
     leftover = np.asarray(dec.leftover_triangles, dtype=np.int64).ravel()
-    curved = degree == 3 and curved_triangles
+    curved = degree == 3 and curved_triangles and tangent_seams
     edges = build_mesh_edges(V, part.triangles, straight_triangles=None if curved else leftover, degree=degree,
                              grids=[(p.grid, p.periodic) for p in dec.patches], handle_scale=handle_scale)
     nets = patch_nets([p.grid for p in dec.patches], V, edges, degree, [p.periodic for p in dec.patches],
-                      scale=handle_scale)
+                      scale=handle_scale, fit=tangent_seams)
     faces = _faces(dec, part, leftover, keep_triangles)
     bent = ~_flat_triangles(faces, edges, part) if curved else np.zeros(len(faces.tri_faces), bool)
     tri_nets = _curved_triangle_nets(faces, edges, V, bent)

@@ -215,6 +215,11 @@ PARAMETERS: Tuple[Parameter, ...] = (
        prop="Degree", group="surfaces", layer="cad", commands=("convert",),
        tooltip="Degree of each patch's B-spline surface: 1 (bilinear, the patch's quads as they are) or 3 "
                f"(bicubic, smooth as the surfaces of {PAPER})."),
+    _p(name="tangent_seams", kind="bool", default=True, label="Tangent seams",
+       flag="--no-tangent-seams", prop="TangentSeams", group="surfaces", layer="cad", commands=("convert",),
+       tooltip="Fit each patch's derivatives across its sides to the normals it shares with its neighbours, so "
+               "that faces meet tangentially where the mesh is smooth, and curve the leftover triangles (not "
+               f"in {PAPER}). Off is several times faster, with seams tangent only at the vertices."),
     _p(name="keep_triangles", kind="bool", default=True, label="Keep leftover triangles as faces",
        flag="--no-triangles", prop="KeepTriangles", group="surfaces", layer="cad", commands=("convert",),
        tooltip="Keep the leftover triangles as faces so that the shape stays closed, as "
