@@ -275,4 +275,5 @@ def test_the_package_exports_batch_in_a_fresh_interpreter():
             "print(callable(batch), batch is q.batch, 'paths' in batch.batch.__code__.co_varnames)")
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=dict(os.environ, PYTHONPATH=ROOT),
                          capture_output=True, text=True, timeout=60)
-    assert res.stdout.split() == ["True", "True", "True"], res.stderr
+    # (Debian 13's freecad package may print a PATH_TO_FREECAD_LIBDIR line first: the last line is ours)
+    assert res.stdout.strip().splitlines()[-1].split() == ["True", "True", "True"], res.stderr

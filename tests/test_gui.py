@@ -15,6 +15,8 @@ import sys
 import zlib
 
 import numpy as np
+
+from freecad.quadpatch.core.parameters import PARAMETERS
 import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -268,11 +270,14 @@ def test_gui_session_linked_into_mod(tmp_path):
     p = r["preferences"]
     assert "error" not in p, p["error"]
     assert "QuadPatch" in p["groups"]
-    assert p["widgets"] == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
-                                   "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
+    assert p["widgets"] == DECLARED_PROPERTIES
     assert p["saved_qmax"] == 70.0 and p["new_feature_qmax"] == 70.0
     assert_editors_follow_the_declaration(p["editors"])
     assert p["editors"]["Degree"]["choices"] == ["1", "3"], "Degree is a 1/3 choice, not a number field"
+
+
+#: Every declared parameter's property, as the preferences page and the task panel must show them.
+DECLARED_PROPERTIES = sorted(p.prop for p in PARAMETERS)
 
 
 def assert_undo_task_panel_and_reopen(r, d):
@@ -287,8 +292,7 @@ def assert_undo_task_panel_and_reopen(r, d):
 
     t = r["task_panel"]
     assert t["opened"]
-    assert sorted(t["shown"]) == sorted(["Qmax", "PhiMin", "Method", "LeftoverPrice", "PhiFloor", "MinPolygonQuads",
-                                         "MinPatchQuads", "Periodic", "Degree", "KeepTriangles"])
+    assert sorted(t["shown"]) == DECLARED_PROPERTIES
     assert all(w["tooltip"] for w in t["shown"].values())
     assert_editors_follow_the_declaration(t["shown"])
     assert t["shown"]["LeftoverPrice"]["value"] == 0.4 and t["shown"]["LeftoverPrice"]["minimum"] > 0

@@ -79,6 +79,8 @@ def _add_option(parser_, p):
     """One declared parameter as an option (freecad.quadpatch.core.parameters): same flag, default and meaning."""
     if p.inverted_flag:                  # a default-True switch: the flag turns it off
         parser_.add_argument(p.flag, dest=p.name, action="store_false", help=cli_help(p))
+    elif p.kind == "bool":               # a default-False switch: the flag turns it on
+        parser_.add_argument(p.flag, dest=p.name, action="store_true", help=cli_help(p))
     elif p.kind == "choice":
         parser_.add_argument(p.flag, dest=p.name, type=type(p.default), choices=p.choices, default=p.default,
                              help=cli_help(p))

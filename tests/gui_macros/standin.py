@@ -83,7 +83,8 @@ def decompose(vertices, triangles, params=None, progress=None, **overrides):
                          stats={"patches": len(patches)})
 
 
-def build_shape(dec, degree=3, keep_triangles=True, progress=None, memory_guard=True, tangent_seams=True):
+def build_shape(dec, degree=3, keep_triangles=True, progress=None, memory_guard=True, tangent_seams=True,
+                analytic=False):
     import FreeCAD
     import Part
     if not 1 <= int(degree) <= 5:

@@ -267,13 +267,14 @@ def _measure(report: Dict, shape, asm: Assembly, decomposition, check: bool) -> 
         report["max_vertex_distance"] = None
 
 
-def _measure_records(report: Dict, asm: Assembly) -> None:
-    """The report's entries known without OpenCASCADE reading the shape: counts, closedness, volume.
+def _measure_records(report: Dict, asm: Assembly, decomposition) -> None:
+    """The report's entries measured without OpenCASCADE reading the shape, in numpy from the records.
 
     ``valid`` here is the structure's: every edge joins at most two faces
     with opposite senses (no orientation conflict); ``valid_check`` says which
-    check gave it.  Vertex distances and gaps are exact by construction and
-    measured only by the OpenCASCADE check.
+    check gave it.  Vertex distances, gaps, the normal breaks across shared
+    edges (``continuity``) and FreeCAD's default against the true volume and
+    area (``mass_error``) come from cad/measure.py.
     """
     report["faces"] = len(asm.face_patch)
     report["shells"] = len(asm.components)
@@ -286,14 +287,47 @@ def _measure_records(report: Dict, asm: Assembly) -> None:
     report["volume_error"] = abs(asm.volume - mv) / mv if (report["solids"] and mv > 0) else None
     report["valid"] = asm.inconsistent_segments == 0
     report["valid_check"] = "structure"
-    report["max_vertex_distance"] = None
-    report["max_gap"] = None
+    from .measure import measure as measure_records     # numpy, from the records (cad/measure.py)
+    m = measure_records(asm, decomposition)
+    report["max_vertex_distance"] = m["max_vertex_distance"]
+    report["max_gap"] = m["max_gap"]
+    report["continuity"] = m["continuity"]
+    report["mass_error"] = m["mass_error"]
+    report["occ_volume"] = m["mass_error"]["volume_default"] if report["solids"] else None
+
+
+def analytic_result(decomposition: Decomposition) -> Optional[BuildResult]:
+    """The all-analytic solid of the decomposition's mesh (cad/analyticshell.py), or None when some
+    triangle is in no analytic region, a face has a layout it does not build, or OpenCASCADE does not
+    read the result as one valid closed solid (the caller then builds patches)."""
+    from ..core.primitives import segment
+    from .analyticshell import AnalyticShellError, build_analytic_solid
+    V, T = decomposition.vertices, decomposition.triangles
+    seg = segment(V, T)
+    if len(T) == 0 or not (seg.region >= 0).all():
+        return None
+    try:
+        shape, rep = build_analytic_solid(V, T, seg)
+    except AnalyticShellError:
+        return None
+    faces = shape.Faces
+    closed = bool(shape.Shells) and all(s.isClosed() for s in shape.Shells)
+    if not (shape.isValid() and shape.Solids and closed):
+        return None           # not what the mesh promised: build it from patches instead
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    report = {"degree": 3, "handle_scale": 1.0, "patches": 0, "triangle_faces": 0, "skipped_triangles": 0,
+              "faces": len(faces), "face_kinds": dict(rep.get("face_kinds", {})), "shells": len(shape.Shells),
+              "solids": len(shape.Solids), "closed": closed, "valid": True,
+              "valid_check": "opencascade", "free_edges": 0 if closed else None, "warnings": [],
+              "volume": float(shape.Volume) if shape.Solids else None, "occ_volume": None,
+              "max_gap": rep.get("largest_gap"), "max_vertex_distance": None, "bbox_diagonal": diag}
+    return BuildResult(shape=shape, face_patch=[-1] * len(faces), report=report, face_triangle=[-1] * len(faces))
 
 
 def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: bool = True,
                 progress: Optional[Callable[[str, float], None]] = None,
                 check: bool = True, fit_volume: bool = True, memory_guard: bool = True,
-                opencascade: bool = True, tangent_seams: bool = True) -> BuildResult:
+                opencascade: bool = True, tangent_seams: bool = True, analytic: bool = False) -> BuildResult:
     """One face per patch (and per leftover triangle), joined on shared edges.
 
     Closed components become ``Part.Solid``s, open ones ``Part.Shell``s; more
@@ -310,6 +344,9 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     ``check=False`` skips the OpenCASCADE measurements (validity, distances),
     which on big meshes cost about as much as the build.
     ``tangent_seams=False`` skips the tangent-seam fit (see topology.assemble).
+    ``analytic=True``: a mesh all of whose triangles lie on planes, cylinders,
+    cones, spheres and tori becomes one exact face per region
+    (:func:`analytic_result`); any other mesh is built as without it.
     ``opencascade=False`` builds the records only (``shape`` None): no
     OpenCASCADE read, the report's figures from the records
     (:func:`_measure_records`); STEP is then written from the records
@@ -332,6 +369,12 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     seconds = {}
     t0 = time.perf_counter()
     tell("geometry", 0.0)
+    if analytic and degree == 3:
+        result = analytic_result(decomposition)
+        if result is not None:
+            result.report["seconds"] = {"geometry": time.perf_counter() - t0}
+            tell("geometry", 1.0)
+            return result
     asm, scale = _fitted_assembly(decomposition, degree, keep_triangles, fit_volume, bool(tangent_seams))
     seconds["geometry"] = time.perf_counter() - t0
     tell("geometry", 1.0)
@@ -339,7 +382,7 @@ def build_shape(decomposition: Decomposition, degree: int = 3, keep_triangles: b
     report = _assembly_report(decomposition, asm, degree, scale)
     report["seconds"] = seconds
     if not opencascade:
-        _measure_records(report, asm)
+        _measure_records(report, asm, decomposition)
         return BuildResult(shape=None, face_patch=asm.face_patch, report=report, face_triangle=asm.face_triangle,
                            assembly=asm)
     t0 = time.perf_counter()

@@ -19,7 +19,7 @@ import time
 from ..atomic import Outputs, check_outputs
 from ..core import MeshError, Params, decompose
 from ..core.model import without_timings
-from .export import nothing_written, write_iges
+from .export import nothing_written, write_iges, write_step
 
 
 #: Below this bounding-box diagonal (in the file's units) a STEP file no longer
@@ -94,7 +94,7 @@ def _read(mesh_path, tell, seconds):
 
 
 def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade,
-                         tangent_seams=True):
+                         tangent_seams=True, analytic=False):
     """(Decomposition, BuildResult) of the mesh file; the seconds of each stage go into ``seconds``.
 
     opencascade: have OpenCASCADE read the shape and check it (needed for IGES
@@ -108,7 +108,7 @@ def _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, second
         seconds["decompose"] = time.perf_counter() - t0
         result = build_shape(dec, degree=degree, keep_triangles=keep_triangles, memory_guard=False,
                              progress=lambda s, f: tell("build " + s, f), opencascade=opencascade,
-                             tangent_seams=tangent_seams)
+                             tangent_seams=tangent_seams, analytic=analytic)
     for k, v in result.report["seconds"].items():
         seconds["build_" + k] = v
     result.report["warnings"] = list(mesh.warnings) + list(result.report.get("warnings", []))
@@ -125,8 +125,12 @@ def _staged(out, tell, seconds, stage, path, write, suffix, empty_message=None):
     return size
 
 
-def _write_step_records(asm, mesh_path, path):
-    """The STEP file of the assembly's records (cad/steptext.py), named after the mesh."""
+def _write_step_records(result, mesh_path, path):
+    """The STEP file of the build's records (cad/steptext.py), named after the mesh; OpenCASCADE's
+    writer for a shape that has none (the analytic solid)."""
+    asm = result.assembly
+    if asm is None:
+        return write_step(result.shape, path)
     from .steptext import step_text
     name = os.path.splitext(os.path.basename(os.fspath(mesh_path)))[0]
     with open(path, "w", encoding="ascii", newline="\n") as f:
@@ -137,7 +141,7 @@ def _stage_cad_files(out, result, mesh_path, paths, tell, seconds, colour_of_pat
     """Stage the STEP, IGES and PNG outputs (those asked for); returns {"step": bytes, "iges": bytes}."""
     shape = result.shape
     sizes = {"step": _staged(out, tell, seconds, "step", paths["step"],
-                             lambda p: _write_step_records(result.assembly, mesh_path, p), ".step",
+                             lambda p: _write_step_records(result, mesh_path, p), ".step",
                              nothing_written(paths["step"]))}
     if paths["iges"]:
         sizes["iges"] = _staged(out, tell, seconds, "iges", paths["iges"], lambda p: write_iges(shape, p), ".igs",
@@ -193,7 +197,7 @@ def _report(dec, result, mesh_path, paths, sizes, keep_triangles):
 
 def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=None,
                 params=None, degree=3, keep_triangles=True, progress=None, timings=False, zebra_path=None,
-                full_check=False, tangent_seams=True) -> dict:
+                full_check=False, tangent_seams=True, analytic=False) -> dict:
     """Convert one mesh file; returns the JSON-safe report (also written to ``json_path``).
 
     png_path: a picture of the patches (each its own colour); zebra_path: the
@@ -227,7 +231,7 @@ def run_convert(mesh_path, step_path, iges_path=None, json_path=None, png_path=N
 
     opencascade = bool(full_check or iges_path or png_path or zebra_path)
     dec, result = _decompose_and_build(mesh_path, params, degree, keep_triangles, tell, seconds, opencascade,
-                                       tangent_seams)
+                                       tangent_seams, analytic)
     with Outputs() as out:
         from ..colours import colour_indices, patch_neighbours   # the 3D view's colours, in the PNG too
         sizes = _stage_cad_files(out, result, mesh_path, paths, tell, seconds,

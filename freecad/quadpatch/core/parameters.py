@@ -220,6 +220,11 @@ PARAMETERS: Tuple[Parameter, ...] = (
        tooltip="Fit each patch's derivatives across its sides to the normals it shares with its neighbours, so "
                "that faces meet tangentially where the mesh is smooth, and curve the leftover triangles (not "
                f"in {PAPER}). Off is several times faster, with seams tangent only at the vertices."),
+    _p(name="analytic", kind="bool", default=False, label="Exact analytic faces (experimental)",
+       flag="--analytic", prop="Analytic", group="surfaces", layer="cad", commands=("convert",),
+       tooltip="A mesh exported from CAD whose every triangle lies on a plane, cylinder, cone, sphere or torus "
+               "(to the file's coordinate precision) becomes one exact face per such region, as the part's "
+               f"own faces were (not in {PAPER}); any other mesh is built from patches as usual."),
     _p(name="keep_triangles", kind="bool", default=True, label="Keep leftover triangles as faces",
        flag="--no-triangles", prop="KeepTriangles", group="surfaces", layer="cad", commands=("convert",),
        tooltip="Keep the leftover triangles as faces so that the shape stays closed, as "
@@ -238,6 +243,8 @@ def cli_help(p: Parameter) -> str:
     words = p.label[0].lower() + p.label[1:]
     if p.inverted_flag:
         text = f"turn off: {words} (on by default)"
+    elif p.kind == "bool":
+        text = f"turn on: {words} (off by default)"
     else:
         unit = {"rad": "radians; "}.get(p.unit, "")
         text = f"{words} ({unit}default {p.shown(p.default, star=False)})"
