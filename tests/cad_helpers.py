@@ -7,6 +7,7 @@ closed surfaces where the test needs them.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -181,3 +182,12 @@ def coarse_poles(umults, vmults):
     free[1:-1, 1:-1] = True
     free[np.ix_(su[2], sv[2])] = False
     return free
+
+
+def ocp_python():
+    """The second OpenCASCADE's python (QUADPATCH_OCP_PYTHON, or the .venv-ocp tools/run test makes), or None."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for p in (os.environ.get("QUADPATCH_OCP_PYTHON"), os.path.join(os.path.dirname(here), ".venv-ocp", "bin", "python")):
+        if p and os.path.isfile(p):
+            return str(p)
+    return None

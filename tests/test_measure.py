@@ -8,9 +8,7 @@ with the second reader's venv (cadquery-ocp, OCCT 8), against OpenCASCADE's adap
 """
 import json
 import math
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +21,6 @@ try:
 except ImportError:  # pragma: no cover - FreeCAD missing
     pytest.skip("FreeCAD is not available", allow_module_level=True)
 
-sys.path.insert(0, os.path.dirname(__file__))
 import cad_helpers as H  # noqa: E402
 from freecad.quadpatch.cad import measure as M  # noqa: E402
 from freecad.quadpatch.cad.build import shape_from_brep_text  # noqa: E402
@@ -263,13 +260,6 @@ def test_true_area_converges():
     assert m["area_true_bound"] < 1e-9
 
 
-def _ocp_python():
-    for p in (os.environ.get("QUADPATCH_OCP_PYTHON"), HERE.parent / ".venv-ocp" / "bin" / "python"):
-        if p and Path(p).is_file():
-            return str(p)
-    return None
-
-
 #: OpenCASCADE's own adaptive integration of a STEP file: Gauss-Kronrod for the volume (its adaptive Gauss,
 #: VolumeProperties with eps, stalls near 1e-7 on a periodic face: 58.7478793 for the torus, whose volume is
 #: 58.7478672 by Gauss-Kronrod and by every cell quadrature), adaptive Gauss for the area.
@@ -290,7 +280,7 @@ for path in sys.argv[1:]:
 def test_true_mass_and_breaks_are_the_second_readers(built, tmp_path):
     """The exact volume and area equal OpenCASCADE's adaptive integration (OCCT 8) of the STEP file, and the
     edges' normal breaks equal the second reader's, edge for edge (sorted)."""
-    py = _ocp_python()
+    py = H.ocp_python()
     if py is None:
         pytest.skip("no second OpenCASCADE: tools/run test makes .venv-ocp (cadquery-ocp), or set QUADPATCH_OCP_PYTHON")
     names = ["sphere", "torus", "two-components"]

@@ -7,9 +7,7 @@ view, measuring tools and FEM show) are checked against exact values: the report
 quadrature of the very faces) and, with the second reader, the adaptive integration.
 """
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +21,6 @@ try:
 except ImportError:  # pragma: no cover - FreeCAD missing
     pytest.skip("FreeCAD is not available", allow_module_level=True)
 
-sys.path.insert(0, os.path.dirname(__file__))
 import cad_helpers as H  # noqa: E402
 from freecad.quadpatch.cad import build_shape  # noqa: E402
 from freecad.quadpatch.cad.export import write_step  # noqa: E402
@@ -32,14 +29,6 @@ from freecad.quadpatch.meshio import mesh_to_arrays, read_mesh_file  # noqa: E40
 
 HERE = Path(__file__).resolve().parent
 READER = HERE / "second_reader.py"
-
-
-def _ocp_python():
-    """The second reader's python, or None."""
-    for p in (os.environ.get("QUADPATCH_OCP_PYTHON"), HERE.parent / ".venv-ocp" / "bin" / "python"):
-        if p and Path(p).is_file():
-            return str(p)
-    return None
 
 
 def _cube_minus_cylinders():
@@ -76,7 +65,7 @@ def built(tmp_path_factory):
 @pytest.fixture(scope="module")
 def second(built):
     """name -> what the second reader found in its STEP file."""
-    py = _ocp_python()
+    py = H.ocp_python()
     if py is None:
         pytest.skip("no second OpenCASCADE: tools/run test makes .venv-ocp (cadquery-ocp), or set QUADPATCH_OCP_PYTHON")
     names = list(built)

@@ -282,7 +282,6 @@ def _measure_records(report: Dict, asm: Assembly, decomposition) -> None:
     report["warnings"] = _nonmanifold_warning(asm, len(asm.components))
     report["closed"] = bool(asm.components) and all(c["closed"] for c in asm.components)
     report["volume"] = asm.volume
-    report["occ_volume"] = None
     mv = asm.mesh_volume
     report["volume_error"] = abs(asm.volume - mv) / mv if (report["solids"] and mv > 0) else None
     report["valid"] = asm.inconsistent_segments == 0

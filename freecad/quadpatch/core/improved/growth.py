@@ -39,7 +39,7 @@ BLOCKED = ()
 _FIRST, _LAST = itemgetter(0), itemgetter(-1)
 
 
-def _end_edge(tri, c, u, wv):
+def end_edge(tri, c, u, wv):
     """(triangle, local edge) of the new side edge u - wv of cell c: it lies in
     c's first triangle if wv is that triangle's apex, else in its second."""
     t = c[2]
@@ -71,7 +71,7 @@ def best_row(state: GrowthState, tks, line, closed):
     NB, used = state.nbr, state.used
     k = len(tks)
     if k == 1:
-        return _best_cell(state, tks[0], line[0], closed)
+        return best_cell(state, tks[0], line[0], closed)
     across = []
     for ti, ki in tks:                  # cheap test first: the row's first triangles are free
         t = NB[3 * ti + ki]
@@ -172,7 +172,7 @@ def _traced_row(opts, backs, cost_a, cost_b, closed):
     return w, chosen, total
 
 
-def _best_cell(state: GrowthState, tk, u, closed):
+def best_cell(state: GrowthState, tk, u, closed):
     """best_row() for a one-edge side: the better of the (at most) two cells."""
     T, NB, Q, OPP, used = state.tri, state.nbr, state.quality, state.opposite, state.used
     ti, ki = tk
@@ -229,7 +229,7 @@ def side_row(state: GrowthState, p: Growing, side, verts, cache):
         tks = p.sides[side]
         if len(tks) == 1:               # best_row's own shortcut, without making the line
             u = g[-1][0] if side == BOTTOM else (g[0][-1] if side == RIGHT else g[0][0])
-            got = _best_cell(state, tks[0], u, closed)
+            got = best_cell(state, tks[0], u, closed)
         else:
             if side == TOP:
                 line = g[0]
@@ -319,8 +319,8 @@ def add_row(state: GrowthState, p: Growing, side, w, chosen, wraps, cheap_front=
         u0, u1 = g[0][0], g[-1][0]
     else:
         u0, u1 = g[0][-1], g[-1][-1]
-    first = _end_edge(T, chosen[0], u0, w[0])
-    last = _end_edge(T, chosen[-1], u1, w[-1])
+    first = end_edge(T, chosen[0], u0, w[0])
+    last = end_edge(T, chosen[-1], u1, w[-1])
     g, cells, sides = p.grid, p.cells, p.sides
     if side == TOP:
         if cheap_front:

@@ -14,8 +14,8 @@ is exactly the patch a listing of whole patches would have held.
 """
 from __future__ import annotations
 
-from .growth import BLOCKED, BOTTOM, LEFT, RIGHT, TOP, add_row, best_row, seed_patch
-from .state import INF, GrowthState
+from .growth import BLOCKED, BOTTOM, LEFT, RIGHT, TOP, add_row, best_cell, best_row, end_edge, seed_patch
+from .state import GrowthState
 
 # The sides a rectangle can still grow on, by (periodic along rows, along columns).
 GROWING_SIDES = {(False, False): (TOP, RIGHT, BOTTOM, LEFT), (True, False): (RIGHT, LEFT),
@@ -81,7 +81,7 @@ def _rows(state: GrowthState, rect: ZoneRect, vbit):
     rectangle can grow on: growth.side_row's rule and row cache (rect.rows),
     with the vertex set as a bit mask.  rect's triangles are free on entry
     and on return."""
-    used, T, NB, Q, OPP = state.used, state.tri, state.nbr, state.quality, state.opposite
+    used = state.used
     tris = rect.tris
     for t in tris:
         used[t] = 1
@@ -101,37 +101,8 @@ def _rows(state: GrowthState, rect: ZoneRect, vbit):
                     break
         if got is None:
             tks = sides[side]
-            if len(tks) == 1:       # growth.best_row's one-cell case, inline
-                ti, ki = tks[0]
-                t = NB[3 * ti + ki]
-                if t < 0 or used[t]:
-                    rows[side] = BLOCKED
-                    continue
-                b = 3 * t
-                e = 0 if NB[b] == ti else (1 if NB[b + 1] == ti else 2)
-                x = T[b + (e + 2) % 3]
-                fwd = T[b + e] == lines[side][0]
-                best = None
-                e1 = b + (e + 1) % 3
-                q = Q[e1]
-                if q < INF:
-                    t2 = NB[e1]
-                    if not used[t2]:
-                        y = OPP[e1]
-                        best = (x, y, t, t2, q) if fwd else (y, x, t, t2, q)
-                e2 = b + (e + 2) % 3
-                q2 = Q[e2]
-                if q2 < INF and (best is None or q2 < best[4]):
-                    t2 = NB[e2]
-                    if not used[t2]:
-                        y = OPP[e2]
-                        best = (y, x, t, t2, q2) if fwd else (x, y, t, t2, q2)
-                if best is None:
-                    rows[side] = BLOCKED
-                    continue
-                if closed and best[0] != best[1]:
-                    continue
-                got = ([best[0], best[1]], [best], best[4])
+            if len(tks) == 1:       # growth.best_row's one-cell case
+                got = best_cell(state, tks[0], lines[side][0], closed)
             else:
                 got = best_row(state, tks, lines[side], closed)
             if not got:
@@ -163,22 +134,6 @@ def _rows(state: GrowthState, rect: ZoneRect, vbit):
     return out
 
 
-def _end_edge(tri, c, u, wv):
-    """(triangle, local edge) of the new side edge u - wv of cell c (as growth.add_row finds it)."""
-    t = c[2]
-    b = 3 * t
-    x0, x1 = tri[b], tri[b + 1]
-    if wv != x0 and wv != x1 and wv != tri[b + 2]:
-        t = c[3]
-        b = 3 * t
-        x0, x1 = tri[b], tri[b + 1]
-    if x0 != u and x0 != wv:
-        return t, 1
-    if x1 != u and x1 != wv:
-        return t, 2
-    return t, 0
-
-
 def _child(state: GrowthState, rect: ZoneRect, side, got, wraps, mask, key):
     """rect grown by the row got across side (growth.add_row on the boundary only)."""
     T = state.tri
@@ -198,8 +153,8 @@ def _child(state: GrowthState, rect: ZoneRect, side, got, wraps, mask, key):
             far.append((t2, 2) if x != c[0] and x != c[1] else (t2, 0))
     lines, sides = list(rect.lines), list(rect.sides)
     line = lines[side]
-    first = _end_edge(T, chosen[0], line[0], w[0])
-    last = _end_edge(T, chosen[-1], line[-1], w[-1])
+    first = end_edge(T, chosen[0], line[0], w[0])
+    last = end_edge(T, chosen[-1], line[-1], w[-1])
     lines[side] = w
     sides[side] = far
     if side == TOP or side == LEFT:      # the new row goes before the first
