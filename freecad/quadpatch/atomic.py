@@ -332,12 +332,13 @@ def _is_char_device(path):
 
 def _probe(folder):
     """None if a file can be created in ``folder`` (tried: access() is not the whole truth), else why not."""
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".quadpatch-probe-", dir=folder)
-    except OSError as exc:
-        return exc.strerror or str(exc)
-    os.close(fd)
-    os.unlink(tmp)
+    with _uninterrupted():       # a Ctrl-C between create and remove would leave the probe behind
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=".quadpatch-probe-", dir=folder)
+        except OSError as exc:
+            return exc.strerror or str(exc)
+        os.close(fd)
+        os.unlink(tmp)
     return None
 
 
